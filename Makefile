@@ -1,0 +1,37 @@
+# Two commands for a fresh machine: `make run` (the main job) and `make test`.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+OUT    ?= runs/default
+
+.PHONY: install run test test-fast bench clean
+
+install: $(STAMP) iverilog
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[test]'
+	touch $(STAMP)
+
+# Icarus Verilog from Debian when it is missing (needs root: run as root or with sudo).
+iverilog:
+	@command -v iverilog >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ]; then apt-get update -qq && apt-get install -y -qq iverilog; \
+	  elif command -v sudo >/dev/null 2>&1; then sudo apt-get update -qq && sudo apt-get install -y -qq iverilog; \
+	  else echo "make: iverilog is missing and cannot be installed without root: run 'apt-get install iverilog' as root" >&2; exit 1; fi; }
+
+.PHONY: iverilog
+
+run: install
+	$(BIN)/mba demo --out $(OUT)
+
+test: install
+	$(BIN)/python -m pytest -q -n 2
+
+bench: install
+	$(BIN)/python bench/bench_decoder.py
+
+clean:
+	rm -rf runs sim_build build .pytest_cache

@@ -1,0 +1,17 @@
+"""Amaranth RTL of the ARM decoder (paper Fig. 4) and its FPGA targets.
+
+One file per block of Fig. 4:
+
+========================  ==========================================================
+``normaliser.py``         normalisation unit (raw inputs to W-bit S)
+``distance.py``           Manhattan-distance calculation unit (one per lane)
+``centre_update.py``      weight (centre) update unit, eq. (1)
+``threshold_update.py``   critical value / pruning-rate update unit, eqs. (2), (3), step 5
+``pruning.py``            pruning-mechanism unit with its LFSR, step 5
+``memory.py``             memory unit: the neuron table in L block-RAM banks
+``neuron_unit.py``        neuron unit: counter, lanes, trackers, update pass
+``control.py``            control unit: the decode FSM
+``bus.py``                parameter and input-vector registers behind AXI4-Lite
+``decoder.py``            ``ArmDecoder``: all of the above
+========================  ==========================================================
+"""

@@ -1,0 +1,123 @@
+"""Control unit (Fig. 4): the FSM that sequences one decode, with its counter.
+
+Phases and their cycles (``docs/arm-decoder.md``, "Timing"):
+
+======== ============== =====================================================
+phase    cycles         work
+======== ============== =====================================================
+CLEAR    N/L            zero every neuron (after reset, and on CTRL.CLEAR)
+IDLE     -              bus access to the table and registers
+NORM     1              normalise S; read word 0 of every bank
+SCAN     N/L + 1        k = 1..N/L+1: read word k, distance of word k-1,
+                        track word k-2
+DECIDE   1              create, or choose what to update and whether to prune
+UPDATE   u              k = 0..u-1: write back updated neuron k, read k+1
+======== ============== =====================================================
+
+A decode takes N/L + 3 + u cycles, u = neurons updated (0 when one is created).
+"""
+
+import enum
+
+from amaranth import *
+from amaranth.lib import wiring
+from amaranth.lib.wiring import In, Out
+
+__all__ = ["Phase", "ControlUnit"]
+
+
+class Phase(enum.IntEnum):
+    CLEAR = 0
+    IDLE = 1
+    NORM = 2
+    SCAN = 3
+    DECIDE = 4
+    UPDATE = 5
+
+
+class ControlUnit(wiring.Component):
+    """The decode FSM.
+
+    Parameters
+    ----------
+    depth : int
+        Words per memory bank, N/L.
+    index_bits : int
+        Bits of a neuron index.
+
+    Attributes
+    ----------
+    start, clear : In(1)
+        Begin a decode or a clear (sampled in IDLE; CLEAR wins).
+    create : In(1)
+        In DECIDE: the decode creates a neuron and ends.
+    updates : In(index_bits + 1)
+        In DECIDE: neurons to update, at least 1 when ``create`` is 0.
+    phase : Out(3)
+    k : Out
+        The phase's counter.
+    busy : Out(1)
+    finish : Out(1)
+        The last cycle of a decode.
+    cycles : Out(32)
+        Cycles of the current decode so far, counting this one.
+    """
+
+    def __init__(self, *, depth, index_bits):
+        if not isinstance(depth, int) or depth < 2:
+            raise TypeError(f"depth must be an integer >= 2, not {depth!r}")
+        self.depth = depth
+        self.kw = max((depth + 1).bit_length(), index_bits + 1)
+        super().__init__({
+            "start": In(1),
+            "clear": In(1),
+            "create": In(1),
+            "updates": In(index_bits + 1),
+            "phase": Out(3, init=Phase.CLEAR),
+            "k": Out(self.kw),
+            "busy": Out(1),
+            "finish": Out(1),
+            "cycles": Out(32),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        D = self.depth
+        phase, k = self.phase, self.k
+        n_upd = Signal.like(self.updates)
+        count = Signal(32)
+        m.d.comb += [
+            self.busy.eq(phase != Phase.IDLE),
+            self.cycles.eq(count + 1),
+        ]
+        with m.If((phase != Phase.IDLE) & (phase != Phase.CLEAR)):
+            m.d.sync += count.eq(count + 1)
+
+        with m.Switch(phase):
+            with m.Case(Phase.CLEAR):
+                m.d.sync += k.eq(k + 1)
+                with m.If(k == D - 1):
+                    m.d.sync += [phase.eq(Phase.IDLE), k.eq(0)]
+            with m.Case(Phase.IDLE):
+                with m.If(self.clear):
+                    m.d.sync += [phase.eq(Phase.CLEAR), k.eq(0)]
+                with m.Elif(self.start):
+                    m.d.sync += [phase.eq(Phase.NORM), k.eq(0), count.eq(0)]
+            with m.Case(Phase.NORM):
+                m.d.sync += [phase.eq(Phase.SCAN), k.eq(1)]
+            with m.Case(Phase.SCAN):
+                m.d.sync += k.eq(k + 1)
+                with m.If(k == D + 1):
+                    m.d.sync += [phase.eq(Phase.DECIDE), k.eq(0)]
+            with m.Case(Phase.DECIDE):
+                with m.If(self.create):
+                    m.d.comb += self.finish.eq(1)
+                    m.d.sync += phase.eq(Phase.IDLE)
+                with m.Else():
+                    m.d.sync += [phase.eq(Phase.UPDATE), k.eq(0), n_upd.eq(self.updates)]
+            with m.Case(Phase.UPDATE):
+                m.d.sync += k.eq(k + 1)
+                with m.If(k == n_upd - 1):
+                    m.d.comb += self.finish.eq(1)
+                    m.d.sync += [phase.eq(Phase.IDLE), k.eq(0)]
+        return m

@@ -1,0 +1,51 @@
+"""Manhattan-distance calculation unit (Fig. 4, step 2): d(S, C_j) = sum_i |S_i - C_ji|."""
+
+from amaranth import *
+from amaranth.lib import wiring
+from amaranth.lib.wiring import In, Out
+
+__all__ = ["ManhattanDistance"]
+
+
+class ManhattanDistance(wiring.Component):
+    """Combinational L1 distance between two ``dims``-vectors of ``cw``-bit coordinates.
+
+    Parameters
+    ----------
+    dims : int
+        Vector length n.
+    cw : int
+        Bits of a coordinate (S is presented with the centre's fraction bits).
+
+    Attributes
+    ----------
+    s, c : In(unsigned(cw)) arrays
+    d : Out(unsigned(cw + ceil(log2(dims))))
+    """
+
+    def __init__(self, *, dims, cw):
+        if not isinstance(dims, int) or dims < 1:
+            raise TypeError(f"dims must be a positive integer, not {dims!r}")
+        if not isinstance(cw, int) or cw < 1:
+            raise TypeError(f"cw must be a positive integer, not {cw!r}")
+        self.dims = dims
+        self.cw = cw
+        super().__init__({
+            "s": In(unsigned(cw)).array(dims),
+            "c": In(unsigned(cw)).array(dims),
+            "d": Out(unsigned(cw + (dims - 1).bit_length())),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        terms = []
+        for i in range(self.dims):
+            diff = Signal(signed(self.cw + 1), name=f"diff{i}")
+            m.d.comb += diff.eq(self.s[i] - self.c[i])
+            terms.append(abs(diff))
+        # A balanced adder tree keeps the LUT depth at log2(n) adders.
+        while len(terms) > 1:
+            terms = [terms[k] + terms[k + 1] if k + 1 < len(terms) else terms[k]
+                     for k in range(0, len(terms), 2)]
+        m.d.comb += self.d.eq(terms[0])
+        return m

@@ -1,0 +1,352 @@
+"""Neuron unit (Fig. 4): the lanes that scan the memory, the trackers, and the update
+pass that applies eqs. (1), (2) and step 5 to the active neurons.
+
+SCAN is a three-stage pipeline across the ``L`` banks (read, distance, track); the
+trackers keep per-bank lists of the active neurons, the lowest unused index, the
+nearest neuron and the pruning candidate. UPDATE walks the lists bank by bank, one
+neuron per cycle: read in one cycle, write back in the next.
+"""
+
+from amaranth import *
+from amaranth.lib import wiring
+from amaranth.lib.memory import Memory
+from amaranth.lib.wiring import In, Out
+
+from ..decoder.params import PR_BITS, PR_ONE, DecoderParams
+from .centre_update import CentreUpdate
+from .control import Phase
+from .distance import ManhattanDistance
+from .memory import NeuronLayout
+from .pruning import Pruning
+from .threshold_update import ThresholdUpdate, decay
+
+__all__ = ["NeuronUnit"]
+
+
+def _first(m, bits, name):
+    """Index of the lowest set bit of ``bits`` (a list of 1-bit values) and 'any'."""
+    idx = Signal(range(max(2, len(bits))), name=f"{name}_idx")
+    anyb = Signal(name=f"{name}_any")
+    for i in reversed(range(len(bits))):
+        with m.If(bits[i]):
+            m.d.comb += idx.eq(i)
+    m.d.comb += anyb.eq(Cat(*bits).any())
+    return idx, anyb
+
+
+def _argmin(m, keys, enables, name):
+    """(key, lane, any) of the smallest enabled key, lowest lane on a tie: a tree."""
+    items = [(keys[i], C(i, range(max(2, len(keys)))), enables[i]) for i in range(len(keys))]
+    level = 0
+    while len(items) > 1:
+        nxt = []
+        for a in range(0, len(items), 2):
+            if a + 1 == len(items):
+                nxt.append(items[a])
+                continue
+            (ka, ia, ea), (kb, ib, eb) = items[a], items[a + 1]
+            take_b = Signal(name=f"{name}_l{level}_{a}")
+            m.d.comb += take_b.eq(eb & (~ea | (kb < ka)))
+            k = Signal.like(ka, name=f"{name}_l{level}_{a}_k")
+            i = Signal.like(ia, name=f"{name}_l{level}_{a}_i")
+            e = Signal(name=f"{name}_l{level}_{a}_e")
+            m.d.comb += [k.eq(Mux(take_b, kb, ka)), i.eq(Mux(take_b, ib, ia)), e.eq(ea | eb)]
+            nxt.append((k, i, e))
+        items = nxt
+        level += 1
+    return items[0]
+
+
+class NeuronUnit(wiring.Component):
+    """Datapath of one ARM decoder.
+
+    Parameters
+    ----------
+    params : DecoderParams
+    lfsr_reset : int
+        LFSR state after reset.
+    """
+
+    def __init__(self, params, *, lfsr_reset):
+        if not isinstance(params, DecoderParams):
+            raise TypeError(f"params must be a DecoderParams, not {params!r}")
+        self.params = p = params
+        self._lfsr_reset = lfsr_reset
+        layout = NeuronLayout(p)
+        aw = max(1, (p.depth - 1).bit_length())
+        kw = max((p.depth + 1).bit_length(), p.index_bits + 1)
+        ib = p.index_bits
+        super().__init__({
+            # from the control unit
+            "phase": In(3),
+            "k": In(kw),
+            # inputs and learning registers
+            "s": In(unsigned(p.width)).array(p.dims),
+            "t_ini": In(unsigned(p.tw)),
+            "t_min": In(unsigned(p.tw)),
+            "pr_min": In(unsigned(PR_BITS)),
+            "alpha_shift": In(4),
+            "gamma_shift": In(4),
+            "eta_shift": In(4),
+            "prune_at": In(16),
+            # shared multipliers
+            "mul_a": Out(signed(p.cw + 1)).array(p.dims),
+            "mul_b": Out(signed(p.tw + 1)).array(p.dims),
+            "product": In(signed(p.cw + p.tw + 2)).array(p.dims),
+            # memory unit
+            "rd_addr": Out(aw).array(p.lanes),
+            "rd_data": In(layout).array(p.lanes),
+            "wr_addr": Out(aw).array(p.lanes),
+            "wr_data": Out(layout).array(p.lanes),
+            "wr_en": Out(1).array(p.lanes),
+            # to the control unit (valid in DECIDE)
+            "create": Out(1),
+            "updates": Out(ib + 1),
+            # T_ini after eq. (3), to be stored when t_ini_we
+            "t_ini_new": Out(unsigned(p.tw)),
+            "t_ini_we": Out(1),
+            # LFSR access
+            "seed_en": In(1),
+            "seed": In(16),
+            "lfsr": Out(16),
+            # results of the last decode
+            "count": Out(ib + 1),
+            "created": Out(1),
+            "created_idx": Out(ib),
+            "pruned": Out(1),
+            "pruned_idx": Out(ib),
+            "full": Out(1),
+            "used": Out(ib + 1),
+            # active list, two entries per word for the bus
+            "act_addr": In(max(1, (p.active_words - 1).bit_length())),
+            "act_lo": Out(ib),
+            "act_hi": Out(ib),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        p = self.params
+        L, D, n, fc = p.lanes, p.depth, p.dims, p.centre_frac
+        ib = p.index_bits
+        aw = len(self.rd_addr[0])
+        lb = p.lane_bits
+        phase, k = self.phase, self.k
+
+        def index(addr, lane):
+            """Neuron index j = addr * L + lane."""
+            return addr[:ib] if lb == 0 else Cat(lane[:lb], addr)[:ib]
+
+        # S with the centre's fraction bits, registered in NORM.
+        s_c = [Signal(p.cw, name=f"s_c{i}") for i in range(n)]
+        with m.If(phase == Phase.NORM):
+            m.d.sync += [s_c[i].eq(self.s[i] << fc) for i in range(n)]
+
+        # ---------------------------------------------------------------- SCAN
+        scan_rd = Signal(aw)
+        m.d.comb += scan_rd.eq(Mux(phase == Phase.NORM, 0, k))
+        s1_en = Signal()
+        m.d.comb += s1_en.eq((phase == Phase.SCAN) & (k <= D))
+        s2_en = Signal()
+        s2_addr = Signal(aw)
+        s2_act = [Signal(name=f"s2_act{l}") for l in range(L)]
+        s2_vld = [Signal(name=f"s2_vld{l}") for l in range(L)]
+        s2_d = [Signal(p.tw, name=f"s2_d{l}") for l in range(L)]
+        s2_pr = [Signal(PR_BITS, name=f"s2_pr{l}") for l in range(L)]
+        m.d.sync += [s2_en.eq(s1_en), s2_addr.eq(k - 1)]
+        for l in range(L):
+            dist = ManhattanDistance(dims=n, cw=p.cw)
+            m.submodules[f"distance{l}"] = dist
+            word = self.rd_data[l]
+            m.d.comb += [dist.s[i].eq(s_c[i]) for i in range(n)]
+            m.d.comb += [dist.c[i].eq(word.c[i]) for i in range(n)]
+            m.d.sync += [
+                s2_vld[l].eq(word.valid),
+                s2_act[l].eq(word.valid & (dist.d < word.t)),
+                s2_d[l].eq(dist.d),
+                s2_pr[l].eq(word.pr),
+            ]
+
+        # Trackers, reset in NORM, updated by stage 2.
+        cnt = [Signal(range(D + 1), name=f"cnt{l}") for l in range(L)]
+        lists = []
+        for l in range(L):
+            lst = Memory(shape=unsigned(aw), depth=D, init=[])
+            m.submodules[f"list{l}"] = lst
+            lists.append((lst.write_port(), lst.read_port(domain="comb")))
+        used = Signal(ib + 1)
+        free_found = Signal()
+        free_idx = Signal(ib)
+        near_found = Signal()
+        near_d = Signal(p.tw)
+        near_idx = Signal(ib)
+        cand_found = Signal()
+        cand_pr = Signal(PR_BITS)
+        cand_idx = Signal(ib)
+
+        free_lane, any_free = _first(m, [~v for v in s2_vld], "free")
+        near_key, near_lane, any_vld = _argmin(m, s2_d, s2_vld, "near")
+        cand_key, cand_lane, any_act = _argmin(m, s2_pr, s2_act, "cand")
+        popcount = sum(s2_vld[1:], s2_vld[0].as_unsigned())
+
+        with m.If(phase == Phase.NORM):
+            m.d.sync += [c.eq(0) for c in cnt]
+            m.d.sync += [used.eq(0), free_found.eq(0), near_found.eq(0), cand_found.eq(0)]
+        with m.Elif((phase == Phase.SCAN) & s2_en):
+            for l in range(L):
+                wp = lists[l][0]
+                m.d.comb += [wp.addr.eq(cnt[l]), wp.data.eq(s2_addr), wp.en.eq(s2_act[l])]
+                m.d.sync += cnt[l].eq(cnt[l] + s2_act[l])
+            m.d.sync += used.eq(used + popcount)
+            with m.If(any_free & ~free_found):
+                m.d.sync += [free_found.eq(1), free_idx.eq(index(s2_addr, free_lane))]
+            with m.If(any_vld & (~near_found | (near_key < near_d))):
+                m.d.sync += [near_found.eq(1), near_d.eq(near_key),
+                             near_idx.eq(index(s2_addr, near_lane))]
+            with m.If(any_act & (~cand_found | (cand_key < cand_pr))):
+                m.d.sync += [cand_found.eq(1), cand_pr.eq(cand_key),
+                             cand_idx.eq(index(s2_addr, cand_lane))]
+
+        # ---------------------------------------------------------------- DECIDE
+        total = Signal(ib + 1)
+        m.d.comb += total.eq(sum(cnt[1:], cnt[0]))
+        create = Signal()
+        absorb = Signal()
+        m.d.comb += [
+            create.eq((total == 0) & free_found),
+            absorb.eq((total == 0) & ~free_found),
+            self.create.eq(create),
+            self.updates.eq(Mux(absorb, 1, total)),
+        ]
+        prune_step = Signal()
+        m.d.comb += prune_step.eq((phase == Phase.DECIDE) & (total >= 2) & (used >= self.prune_at))
+        m.submodules.pruning = pruning = Pruning(reset=self._lfsr_reset)
+        m.d.comb += [
+            pruning.step.eq(prune_step),
+            pruning.candidate_pr.eq(cand_pr),
+            pruning.seed_en.eq(self.seed_en),
+            pruning.seed.eq(self.seed),
+            self.lfsr.eq(pruning.state),
+        ]
+        prune = Signal()        # prune cand_idx in this decode's UPDATE
+        pr_decay = Signal()     # several active: step 5's Pr decay applies
+        t_ini_new = decay(m, self.t_ini, self.t_min, self.gamma_shift, "t_ini")
+        m.d.comb += [
+            self.t_ini_new.eq(t_ini_new),
+            self.t_ini_we.eq((phase == Phase.DECIDE) & ~create),
+        ]
+
+        # Results.
+        out_count = Signal(ib + 1)
+        outs = []
+        for h in range(2):
+            om = Memory(shape=unsigned(ib), depth=max(2, p.active_words), init=[])
+            m.submodules[f"active{h}"] = om
+            outs.append((om.write_port(), om.read_port(domain="comb")))
+        m.d.comb += [outs[0][1].addr.eq(self.act_addr), outs[1][1].addr.eq(self.act_addr),
+                     self.act_lo.eq(outs[0][1].data), self.act_hi.eq(outs[1][1].data)]
+        append = Signal()
+        append_idx = Signal(ib)
+        for h in range(2):
+            wp = outs[h][0]
+            m.d.comb += [wp.addr.eq(out_count >> 1), wp.data.eq(append_idx),
+                         wp.en.eq(append & (out_count[0] == h))]
+        with m.If(append):
+            m.d.sync += out_count.eq(out_count + 1)
+        m.d.comb += self.count.eq(out_count)
+
+        with m.If(phase == Phase.NORM):
+            m.d.sync += [out_count.eq(0), self.created.eq(0), self.pruned.eq(0),
+                         self.full.eq(0)]
+        with m.If(phase == Phase.DECIDE):
+            m.d.sync += [self.used.eq(used), self.full.eq(absorb),
+                         prune.eq(prune_step & pruning.prune), pr_decay.eq(total >= 2),
+                         self.pruned_idx.eq(cand_idx)]
+            with m.If(create):
+                m.d.comb += [append.eq(1), append_idx.eq(free_idx)]
+                m.d.sync += [self.created.eq(1), self.created_idx.eq(free_idx)]
+
+        # ---------------------------------------------------------------- UPDATE walk
+        # The item being read: (lane, position in that lane's list); item 0 is set up
+        # in DECIDE, item i+1 in UPDATE cycle i.
+        cur_lane = Signal(range(max(2, L)))
+        cur_pos = Signal(range(D + 1))
+        nonempty = [c != 0 for c in cnt]
+        first_lane, _ = _first(m, nonempty, "first")
+        later = [Signal(name=f"later{l}") for l in range(L)]
+        for l in range(L):
+            m.d.comb += later[l].eq(nonempty[l] & (cur_lane < l))
+        next_lane, _ = _first(m, later, "next")
+        cnt_cur = Signal(range(D + 1))
+        m.d.comb += cnt_cur.eq(Array(cnt)[cur_lane])
+        item_lane = Signal.like(cur_lane)
+        item_pos = Signal.like(cur_pos)
+        with m.If(phase == Phase.DECIDE):
+            m.d.comb += [item_lane.eq(first_lane), item_pos.eq(0)]
+        with m.Elif(cur_pos + 1 < cnt_cur):
+            m.d.comb += [item_lane.eq(cur_lane), item_pos.eq(cur_pos + 1)]
+        with m.Else():
+            m.d.comb += [item_lane.eq(next_lane), item_pos.eq(0)]
+        for l in range(L):
+            m.d.comb += lists[l][1].addr.eq(item_pos)
+        item_addr = Signal(aw)
+        with m.If((phase == Phase.DECIDE) & absorb):
+            near_lane_bits = near_idx[:lb] if lb else C(0, 1)
+            m.d.comb += item_addr.eq(near_idx >> lb)
+            m.d.comb += item_lane.eq(near_lane_bits)
+        with m.Else():
+            m.d.comb += item_addr.eq(Array(lst[1].data for lst in lists)[item_lane])
+        with m.If((phase == Phase.DECIDE) | (phase == Phase.UPDATE)):
+            m.d.sync += [cur_lane.eq(item_lane), cur_pos.eq(item_pos)]
+
+        u_lane = Signal.like(cur_lane)
+        u_addr = Signal(aw)
+        m.d.sync += [u_lane.eq(item_lane), u_addr.eq(item_addr)]
+        u_idx = Signal(ib)
+        m.d.comb += u_idx.eq(index(u_addr, u_lane))
+
+        old = Signal(NeuronLayout(p))
+        m.d.comb += old.eq(Array(d.as_value() for d in self.rd_data)[u_lane])
+        m.submodules.centre_update = cu = CentreUpdate(dims=n, cw=p.cw, tw=p.tw)
+        m.submodules.threshold_update = tu = ThresholdUpdate(tw=p.tw)
+        m.d.comb += [cu.s[i].eq(s_c[i]) for i in range(n)]
+        m.d.comb += [cu.c[i].eq(old.c[i]) for i in range(n)]
+        m.d.comb += [cu.t.eq(old.t), cu.alpha_shift.eq(self.alpha_shift)]
+        m.d.comb += [self.mul_a[i].eq(cu.mul_a[i]) for i in range(n)]
+        m.d.comb += [self.mul_b[i].eq(cu.mul_b[i]) for i in range(n)]
+        m.d.comb += [cu.product[i].eq(self.product[i]) for i in range(n)]
+        m.d.comb += [
+            tu.t.eq(old.t), tu.t_min.eq(self.t_min), tu.gamma_shift.eq(self.gamma_shift),
+            tu.pr.eq(old.pr), tu.pr_min.eq(self.pr_min), tu.eta_shift.eq(self.eta_shift),
+            tu.pr_decay.eq(pr_decay),
+        ]
+        new = Signal(NeuronLayout(p))
+        is_pruned = Signal()
+        m.d.comb += is_pruned.eq(prune & (u_idx == self.pruned_idx))
+        with m.If(~is_pruned):
+            m.d.comb += [new.c[i].eq(cu.c_new[i]) for i in range(n)]
+            m.d.comb += [new.t.eq(tu.t_new), new.pr.eq(tu.pr_new), new.valid.eq(1)]
+        with m.If(phase == Phase.UPDATE):
+            with m.If(is_pruned):
+                m.d.sync += self.pruned.eq(1)
+            with m.Else():
+                m.d.comb += [append.eq(1), append_idx.eq(u_idx)]
+
+        # ---------------------------------------------------------------- memory ports
+        created_word = Signal(NeuronLayout(p))
+        m.d.comb += [created_word.c[i].eq(s_c[i]) for i in range(n)]
+        m.d.comb += [created_word.t.eq(self.t_ini), created_word.pr.eq(PR_ONE),
+                     created_word.valid.eq(1)]
+        free_lane_bits = free_idx[:lb] if lb else C(0, 1)
+        for l in range(L):
+            in_update_read = ((phase == Phase.DECIDE) | (phase == Phase.UPDATE)) & (item_lane == l)
+            m.d.comb += self.rd_addr[l].eq(Mux(in_update_read, item_addr, scan_rd))
+            with m.Switch(phase):
+                with m.Case(Phase.CLEAR):
+                    m.d.comb += [self.wr_addr[l].eq(k), self.wr_data[l].eq(0), self.wr_en[l].eq(1)]
+                with m.Case(Phase.DECIDE):
+                    m.d.comb += [self.wr_addr[l].eq(free_idx >> lb), self.wr_data[l].eq(created_word),
+                                 self.wr_en[l].eq(create & (free_lane_bits == l))]
+                with m.Case(Phase.UPDATE):
+                    m.d.comb += [self.wr_addr[l].eq(u_addr), self.wr_data[l].eq(new),
+                                 self.wr_en[l].eq(u_lane == l)]
+        return m
