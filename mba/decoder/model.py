@@ -259,6 +259,9 @@ class ArmDecoderModel:
         return self.last
 
     # ------------------------------------------------------------------ bus slave
+    def wait_idle(self):
+        """The model finishes every operation at once: nothing to wait for."""
+
     def read(self, addr):
         """An AXI4-Lite read: ``(data, resp)``."""
         reg = self.map.by_offset.get(addr)

@@ -93,10 +93,23 @@ class RegisterMap:
         return self.by_name[name].offset
 
     def markdown(self):
-        """The map as a Markdown table (``docs/arm-decoder.md`` holds its output)."""
+        """The map as a Markdown table; arrays (``INPUT0``, ``INPUT1``, ...) as one row."""
+        import re
+        groups = []
+        index = {}
+        for r in self.registers:
+            m = re.fullmatch(r"([A-Z_]+?)(\d+)", r.name)
+            base = m.group(1) if m and r.name not in ("CONFIG0", "CONFIG1") else None
+            if base and base in index:
+                groups[index[base]][1].append(r)
+            else:
+                if base:
+                    index[base] = len(groups)
+                groups.append((base, [r]))
         rows = ["| offset | register | access | fields | meaning |",
                 "|---|---|---|---|---|"]
-        for r in self.registers:
+        for base, regs in groups:
+            r = regs[0]
             fs = "; ".join(
                 f"`{f.name}` [{f.lsb + f.width - 1}:{f.lsb}]" if f.width > 1 else
                 f"`{f.name}` [{f.lsb}]" for f in r.fields)
@@ -104,7 +117,14 @@ class RegisterMap:
             fdocs = " ".join(f"{f.name}: {f.doc}" for f in r.fields if f.doc)
             if fdocs:
                 doc = f"{doc} {fdocs}"
-            rows.append(f"| 0x{r.offset:03X} | {r.name} | {r.access} | {fs} | {doc} |")
+            if base:
+                step = regs[1].offset - r.offset if len(regs) > 1 else (8 if base.startswith("NORM") else 4)
+                name = f"{base}{{k}}"
+                offset = f"0x{r.offset:03X} + {step}k"
+                doc = f"{doc} (k = 0..{len(regs) - 1})"
+            else:
+                name, offset = r.name, f"0x{r.offset:03X}"
+            rows.append(f"| {offset} | {name} | {r.access} | {fs} | {doc} |")
         return "\n".join(rows) + "\n"
 
 
@@ -170,18 +190,18 @@ def register_map(params=None):
         R("TABLE_PR", 0x050, "rw", "Deactivation parameter Pr_j.", (F("VALUE", 0, PR_BITS, ""),)),
     ]
     for i in range(p.dims):
-        regs.append(R(f"TABLE_C{i}", OFF_TABLE_C + 4 * i, "rw", f"Centre coordinate C_j,{i}.",
+        regs.append(R(f"TABLE_C{i}", OFF_TABLE_C + 4 * i, "rw", "Centre coordinate C_j,k.",
                       (F("VALUE", 0, cw, ""),)))
     for k in range(p.input_words):
-        fs = [F("LO", 0, RAW_BITS, f"Raw input {2 * k} (signed).", signed=True)]
+        fs = [F("LO", 0, RAW_BITS, "raw input 2k (signed).", signed=True)]
         if 2 * k + 1 < p.dims:
-            fs.append(F("HI", 16, RAW_BITS, f"Raw input {2 * k + 1} (signed).", signed=True))
+            fs.append(F("HI", 16, RAW_BITS, "raw input 2k+1 (signed).", signed=True))
         regs.append(R(f"INPUT{k}", OFF_INPUT + 4 * k, "rw", "Raw inputs, two per word.", tuple(fs)))
     for i in range(p.dims):
-        regs.append(R(f"NORM_OFFSET{i}", OFF_NORM + 8 * i, "rw", f"Normaliser offset of input {i} (signed).",
+        regs.append(R(f"NORM_OFFSET{i}", OFF_NORM + 8 * i, "rw", "Normaliser offset of input k (signed).",
                       (F("VALUE", 0, RAW_BITS, "", signed=True),)))
         regs.append(R(f"NORM_SCALE{i}", OFF_NORM + 8 * i + 4, "rw",
-                      f"Normaliser gain of input {i}, 12 fraction bits (unsigned).",
+                      "Normaliser gain of input k, 12 fraction bits (unsigned).",
                       (F("VALUE", 0, SCALE_BITS, ""),)))
     for k in range(p.active_words):
         regs.append(R(f"ACTIVE{k}", OFF_ACTIVE + 4 * k, "ro",

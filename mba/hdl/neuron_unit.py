@@ -274,7 +274,7 @@ class NeuronUnit(wiring.Component):
         first_lane, _ = _first(m, nonempty, "first")
         later = [Signal(name=f"later{l}") for l in range(L)]
         for l in range(L):
-            m.d.comb += later[l].eq(nonempty[l] & (cur_lane < l))
+            m.d.comb += later[l].eq(nonempty[l] & (cur_lane < l) if l else 0)
         next_lane, _ = _first(m, later, "next")
         cnt_cur = Signal(range(D + 1))
         m.d.comb += cnt_cur.eq(Array(cnt)[cur_lane])

@@ -1,0 +1,20 @@
+"""Decoder backends by name: each is a register bus that the firmware's driver uses.
+
+``model``      the bit-exact golden model (:mod:`mba.decoder.model`)
+``amaranth``   the RTL in Amaranth's simulator (:mod:`mba.hdl.sim_backend`)
+"""
+
+from .errors import MbaError
+
+BACKENDS = ("model", "amaranth")
+
+
+def open_bus(name, params, *, learning=None, waves=None):
+    """A fresh decoder of shape ``params`` on backend ``name``, as a register bus."""
+    if name == "model":
+        from .decoder.model import ArmDecoderModel
+        return ArmDecoderModel(params, learning=learning)
+    if name == "amaranth":
+        from .hdl.sim_backend import AmaranthBus
+        return AmaranthBus(params, learning=learning, vcd=waves)
+    raise MbaError(f"unknown backend {name!r}: choose one of {', '.join(BACKENDS)}")

@@ -1,0 +1,211 @@
+"""Register-level driver of one ARM decoder: what the MicroBlaze firmware called.
+
+The driver knows the hardware only through the register map
+(:mod:`mba.decoder.regmap`) and a *bus*: any object with
+
+- ``read(addr) -> (data, resp)`` and ``write(addr, data) -> resp`` (AXI4-Lite
+  semantics, resp 0 = OKAY, 2 = SLVERR),
+- ``wait_idle()``: return once STATUS.BUSY is clear (the hardware backends wait for
+  an edge; the golden model is never busy).
+
+The golden model (:class:`mba.decoder.model.ArmDecoderModel`), the Amaranth simulator
+(:class:`mba.hdl.sim_backend.AmaranthBus`) and the cocotb backends are such buses, so
+the firmware runs unchanged on each.
+"""
+
+from ..decoder.model import DecodeResult
+from ..decoder.params import INDEX_NONE, DecoderParams, normaliser_scale
+from ..decoder.regmap import ID_VALUE, register_map
+from ..errors import MbaError
+
+__all__ = ["ArmDecoderDriver", "BusError", "Neuron"]
+
+
+class BusError(RuntimeError):
+    """A register access got SLVERR: a driver bug or a busy decoder."""
+
+
+class Neuron(tuple):
+    """One neuron of a saved table: ``(valid, t, pr, (c_0, ..., c_n-1))``."""
+
+    __slots__ = ()
+
+    def __new__(cls, valid, t, pr, c):
+        return super().__new__(cls, (bool(valid), int(t), int(pr), tuple(int(x) for x in c)))
+
+    valid = property(lambda self: self[0])
+    t = property(lambda self: self[1])
+    pr = property(lambda self: self[2])
+    c = property(lambda self: self[3])
+
+
+class ArmDecoderDriver:
+    """Drive one ARM decoder over a register bus.
+
+    Parameters
+    ----------
+    bus
+        The backend (see the module docstring).
+    params : DecoderParams
+        The shape the firmware expects; checked against the CONFIG registers.
+    base : int
+        Byte address of the decoder's window on the bus (a coprocessor holds several).
+    """
+
+    def __init__(self, bus, params=None, *, base=0):
+        self.bus = bus
+        self.base = base
+        self.params = params or DecoderParams()
+        self.map = register_map(self.params)
+        self._a = {r.name: base + r.offset for r in self.map}
+        ident = self.read("ID")
+        if ident != ID_VALUE:
+            raise MbaError(f"no ARM decoder at 0x{base:X}: ID reads 0x{ident:08X}")
+        cfg0 = self.map["CONFIG0"].unpack(self.read("CONFIG0"))
+        cfg1 = self.map["CONFIG1"].unpack(self.read("CONFIG1"))
+        p = self.params
+        want = {"NEURONS": p.neurons, "DIMS": p.dims, "LANES": p.lanes,
+                "WIDTH": p.width, "CENTRE_FRAC": p.centre_frac}
+        got = {**cfg0, **cfg1}
+        bad = [f"{k.lower()} {got[k]} (expected {v})" for k, v in want.items() if got[k] != v]
+        if bad:
+            raise MbaError(f"decoder at 0x{base:X} has another shape: " + ", ".join(bad))
+        self._ctrl = 0
+
+    # ------------------------------------------------------------- raw access
+    def read(self, name):
+        data, resp = self.bus.read(self._a[name])
+        if resp:
+            raise BusError(f"read of {name} got SLVERR")
+        return data
+
+    def write(self, name, value):
+        resp = self.bus.write(self._a[name], value & 0xFFFFFFFF)
+        if resp:
+            raise BusError(f"write of {name} got SLVERR")
+
+    def field(self, reg, name):
+        return self.map[reg].field(name).get(self.read(reg))
+
+    # ------------------------------------------------------------- set-up
+    def configure(self, learning=None, *, ranges=None, autostart=True, irq=True):
+        """Load the learning registers and the normaliser, and set CTRL.
+
+        Parameters
+        ----------
+        learning : LearningParams, optional
+        ranges : sequence of (low, high), optional
+            Raw input range per dimension; ``high`` maps onto the top code.
+        autostart : bool
+            A write of the last INPUT word starts a decode (one bus write fewer).
+        irq : bool
+            Drive the irq output from STATUS.DONE.
+        """
+        self.bus.wait_idle()
+        if learning is not None:
+            regs = learning.registers(self.params)
+            for name in ("T_INI", "T_MIN", "PR_MIN", "PRUNE_AT", "LFSR"):
+                self.write(name, regs[name])
+            self.write("RATES", self.map["RATES"].pack(
+                ALPHA_SHIFT=regs["ALPHA_SHIFT"], GAMMA_SHIFT=regs["GAMMA_SHIFT"],
+                ETA_SHIFT=regs["ETA_SHIFT"]))
+        if ranges is not None:
+            self.set_ranges(ranges)
+        self._ctrl = self.map["CTRL"].pack(AUTOSTART=int(autostart), IRQ_EN=int(irq))
+        self.write("CTRL", self._ctrl)
+
+    def set_ranges(self, ranges):
+        """Set each dimension's normaliser from a raw range ``(low, high)``."""
+        p = self.params
+        if len(ranges) != p.dims:
+            raise MbaError(f"need {p.dims} input ranges, got {len(ranges)}")
+        for i, (low, high) in enumerate(ranges):
+            self.write(f"NORM_OFFSET{i}", low & 0xFFFF)
+            self.write(f"NORM_SCALE{i}", normaliser_scale(low, high, p.width))
+
+    def clear(self):
+        """Mark every neuron unused (CTRL.CLEAR) and wait for it."""
+        self.write("CTRL", self._ctrl | self.map["CTRL"].pack(CLEAR=1))
+        self.bus.wait_idle()
+
+    # ------------------------------------------------------------- decode
+    def decode(self, raw):
+        """Decode one raw input vector; return a :class:`DecodeResult`.
+
+        ``active`` is returned sorted ascending (the register order is bank-major).
+        """
+        p = self.params
+        if len(raw) != p.dims:
+            raise MbaError(f"a decode needs {p.dims} raw inputs, got {len(raw)}")
+        lim = 1 << 15
+        for x in raw:
+            if not -lim <= x < lim:
+                raise MbaError(f"raw input {x} does not fit 16 signed bits")
+        autostart = self._ctrl & self.map["CTRL"].field("AUTOSTART").mask
+        for k in range(p.input_words):
+            hi = raw[2 * k + 1] & 0xFFFF if 2 * k + 1 < p.dims else 0
+            self.write(f"INPUT{k}", (raw[2 * k] & 0xFFFF) | (hi << 16))
+        if not autostart:
+            self.write("CTRL", self._ctrl | self.map["CTRL"].pack(START=1))
+        self.bus.wait_idle()
+        return self.result()
+
+    def result(self, *, cycles=False):
+        """Read the outcome of the last decode."""
+        st = self.map["STATUS"].unpack(self.read("STATUS"))
+        count = self.field("RESULT", "COUNT")
+        ev = self.map["EVENTS"].unpack(self.read("EVENTS"))
+        active = []
+        for k in range((count + 1) // 2):
+            w = self.read(f"ACTIVE{k}")
+            active.append(w & 0xFFFF)
+            if 2 * k + 1 < count:
+                active.append(w >> 16)
+        created = None if ev["CREATED"] == INDEX_NONE else ev["CREATED"]
+        pruned = None if ev["PRUNED"] == INDEX_NONE else ev["PRUNED"]
+        return DecodeResult(tuple(sorted(active)), created, pruned, bool(st["FULL"]),
+                            st["USED"], self.read("CYCLES") if cycles else 0)
+
+    # ------------------------------------------------------------- the neuron table
+    def read_table(self):
+        """Every neuron, as a list of :class:`Neuron` (index order)."""
+        p = self.params
+        self.bus.wait_idle()
+        self.write("TABLE_INDEX", 0)
+        table = []
+        nxt = self.map["TABLE_CTRL"].pack(NEXT=1)
+        for j in range(p.neurons):
+            c = [self.read(f"TABLE_C{i}") for i in range(p.dims)]
+            table.append(Neuron(self.read("TABLE_VALID"), self.read("TABLE_T"),
+                                self.read("TABLE_PR"), c))
+            if j + 1 < p.neurons:
+                self.write("TABLE_CTRL", nxt)
+        return table
+
+    def write_table(self, table):
+        """Store a whole table (as from :meth:`read_table`), neuron 0 first."""
+        p = self.params
+        if len(table) != p.neurons:
+            raise MbaError(f"a table for this decoder has {p.neurons} neurons, not {len(table)}")
+        self.bus.wait_idle()
+        self.write("TABLE_INDEX", 0)
+        commit_next = self.map["TABLE_CTRL"].pack(COMMIT=1, NEXT=1)
+        for neuron in table:
+            valid, t, pr, c = neuron
+            if len(c) != p.dims:
+                raise MbaError(f"a neuron of this decoder has {p.dims} coordinates, not {len(c)}")
+            self.write("TABLE_VALID", int(valid))
+            self.write("TABLE_T", t)
+            self.write("TABLE_PR", pr)
+            for i, x in enumerate(c):
+                self.write(f"TABLE_C{i}", x)
+            self.write("TABLE_CTRL", commit_next)
+
+    def registers(self):
+        """The learning registers as they stand (for a checkpoint)."""
+        return {name: self.read(name) for name in
+                ("T_INI", "T_MIN", "PR_MIN", "RATES", "PRUNE_AT", "LFSR")}
+
+    def load_registers(self, regs):
+        for name, value in regs.items():
+            self.write(name, value)
