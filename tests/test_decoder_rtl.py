@@ -11,6 +11,7 @@ from mba.decoder.params import PR_ONE, DecoderParams, LearningParams
 from mba.decoder.regmap import OFF_ACTIVE, register_map
 from mba.firmware.driver import ArmDecoderDriver, Neuron
 from mba.hdl.sim_backend import AmaranthBus
+from mba.decoder_cases import DIRECTED, cluster_stream, random_stream, top
 from mba.lockstep import Lockstep
 
 SHAPES = {
@@ -28,103 +29,14 @@ def make(params, learning=None):
     return ls
 
 
-def top(params):
-    return (1 << params.width) - 1
-
-
-def cluster_stream(params, rng, steps, centres=4, spread=0.03):
-    """Inputs around a few random centres, plus a few uniform ones."""
-    hi = top(params)
-    cs = [[rng.uniform(0.1, 0.9) for _ in range(params.dims)] for _ in range(centres)]
-    for _ in range(steps):
-        if rng.random() < 0.1:
-            yield [rng.randrange(0, hi + 1) for _ in range(params.dims)]
-        else:
-            c = rng.choice(cs)
-            yield [min(hi, max(0, round((x + rng.gauss(0, spread)) * hi))) for x in c]
-
-
 @pytest.fixture(params=list(SHAPES), scope="module")
 def shape(request):
     return SHAPES[request.param]
 
 
-def test_first_input_creates_neuron_zero(shape):
-    ls = make(shape)
-    x = [top(shape) // 3] * shape.dims
-    r, cycles = ls.decode(x)
-    assert r.created == 0 and r.active == (0,) and r.pruned is None and not r.full
-    assert cycles == shape.neurons // shape.lanes + 3 == decode_cycles(shape, 0)
-    t_ini = LearningParams().registers(shape)["T_INI"]
-    assert ls.table()[0] == Neuron(True, t_ini, PR_ONE, [x[0] << shape.centre_frac] * shape.dims)
-
-
-def test_input_inside_one_region_moves_its_centre(shape):
-    ls = make(shape)
-    fc, cw = shape.centre_frac, shape.cw
-    a = [top(shape) // 2] * shape.dims
-    ls.decode(a)
-    b = [a[0] + 1] + a[1:]
-    r, cycles = ls.decode(b)
-    assert r.active == (0,) and r.created is None
-    assert cycles == decode_cycles(shape, 1)
-    # Eq. (1) by hand: alpha = 1/2, T = T_ini.
-    t = LearningParams().registers(shape)["T_INI"]
-    c0 = a[0] << fc
-    expect = c0 + ((t * ((b[0] << fc) - c0)) >> (cw + 1))
-    neuron = ls.table()[0]
-    assert neuron.c[0] == expect
-    regs = LearningParams().registers(shape)
-    assert neuron.t == t - ((t - regs["T_MIN"]) >> regs["GAMMA_SHIFT"])
-
-
-def test_two_overlapping_regions_prune_one(shape):
-    ls = make(shape)
-    mid = (top(shape) // 2) << shape.centre_frac
-    big = min((1 << shape.tw) - 1, 1 << shape.cw)
-    table = [Neuron(False, 0, 0, [0] * shape.dims)] * shape.neurons
-    table[1] = Neuron(True, big, 62000, [mid] * shape.dims)
-    table[shape.neurons - 1] = Neuron(True, big, 61000, [mid] * shape.dims)
-    ls.write_table(table)
-    ls.write("LFSR", 0x9001)      # next state 0xFC00 > 61000: the candidate goes
-    r, cycles = ls.decode([top(shape) // 2] * shape.dims)
-    assert r.pruned == shape.neurons - 1          # the lower Pr
-    assert r.active == (1,)
-    assert cycles == decode_cycles(shape, 2)
-    t = ls.table()
-    assert t[shape.neurons - 1] == Neuron(False, 0, 0, [0] * shape.dims)
-    assert 58982 < t[1].pr < 62000                # step 5's decay toward Pr_min
-
-
-def test_several_active_without_pruning_when_usage_is_low(shape):
-    ls = make(shape)
-    mid = (top(shape) // 2) << shape.centre_frac
-    big = min((1 << shape.tw) - 1, 1 << shape.cw)
-    table = [Neuron(False, 0, 0, [0] * shape.dims)] * shape.neurons
-    for j in (0, 1, 2):
-        table[j] = Neuron(True, big, 1000, [mid] * shape.dims)
-    ls.write_table(table)
-    ls.write("PRUNE_AT", 4)                       # three in use: no pruning
-    lfsr = ls.read("LFSR")
-    r, _ = ls.decode([top(shape) // 2] * shape.dims)
-    assert r.active == (0, 1, 2) and r.pruned is None
-    assert ls.read("LFSR") == lfsr                # rnd() was not drawn
-
-
-def test_memory_full_gives_s_to_the_nearest(shape):
-    ls = make(shape)
-    # Every neuron in use with a tiny region, centres spread over dimension 0.
-    table = []
-    for j in range(shape.neurons):
-        c = [(j * ((1 << shape.cw) - 1)) // (shape.neurons - 1)] + [0] * (shape.dims - 1)
-        table.append(Neuron(True, 1, PR_ONE, c))
-    ls.write_table(table)
-    x = [top(shape)] + [0] * (shape.dims - 1)
-    x[0] = (top(shape) * 2) // 3
-    r, cycles = ls.decode(x)
-    assert r.full and r.created is None and len(r.active) == 1
-    assert cycles == decode_cycles(shape, 1)
-    assert ls.read("STATUS")[0] & 0x10
+@pytest.mark.parametrize("case", list(DIRECTED))
+def test_directed(shape, case):
+    DIRECTED[case](make(shape))
 
 
 def test_reset_restores_the_reset_state(shape):
@@ -149,29 +61,11 @@ def test_reset_restores_the_reset_state(shape):
         ls.decode(x)
 
 
-def test_clear_empties_the_table(shape):
-    ls = make(shape)
-    for x in cluster_stream(shape, random.Random(4), 15):
-        ls.decode(x)
-    ls.clear()
-    assert all(not n.valid for n in ls.table())
-    r, _ = ls.decode([1] * shape.dims)
-    assert r.created == 0
-
-
 @pytest.mark.parametrize("seed", [1, 2])
 def test_random_stream(shape, seed):
-    rng = random.Random(seed * 1000 + shape.neurons)
-    learning = LearningParams(t_ini=rng.choice([0.1, 0.15, 0.3]), t_min=rng.choice([0.02, 0.05]),
-                              pr_min=rng.choice([0.5, 0.9]), alpha=rng.choice([1, 0.5, 0.125]),
-                              gamma=rng.choice([0.5, 1 / 64]), eta=rng.choice([0.25, 1 / 128]),
-                              seed=rng.randrange(1, 65536))
-    ls = make(shape, learning)
-    for x in cluster_stream(shape, rng, 120, centres=rng.choice([3, 6, 12])):
-        ls.decode(x)
-    ls.table()
-    ev = ls.events
-    assert ev["created"] and ev["updated"]
+    ls = make(shape)
+    random_stream(ls, random.Random(seed * 1000 + shape.neurons), 120)
+    assert ls.events["created"] and ls.events["updated"]
 
 
 EDGES = [

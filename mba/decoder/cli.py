@@ -21,7 +21,8 @@ def register(sub):
                     "integers per input, no header) and write one row per input: the active "
                     "neuron indices (space-separated), the created index (or -1), the pruned "
                     "index (or -1). The same input gives byte-identical output on every backend.")
-    p.add_argument("--backend", default="model", help="model | amaranth (default model)")
+    p.add_argument("--backend", default="model",
+                   help="model | amaranth | icarus | verilator (default model)")
     p.add_argument("--input", required=True, metavar="IN.csv")
     p.add_argument("--out", required=True, metavar="OUT.csv")
     p.add_argument("--range", dest="range_", metavar="LOW:HIGH",
@@ -29,7 +30,10 @@ def register(sub):
                         "(default: the smallest and largest value in the input)")
     p.add_argument("--state-out", metavar="STATE.json",
                    help="write the final neuron table (allocated neurons) as JSON")
-    p.add_argument("--waves", metavar="FILE.vcd", help="amaranth backend: write a VCD")
+    p.add_argument("--waves", metavar="FILE", help="write waves: a VCD (amaranth), an FST "
+                   "(icarus) or a VCD (verilator)")
+    p.add_argument("--build-dir", metavar="DIR",
+                   help="icarus/verilator: build here (default: a temporary directory)")
     add_decoder_options(p)
     add_learning_options(p)
     p.set_defaults(func=_decode)
@@ -93,16 +97,24 @@ def format_result(r):
     return f"{' '.join(map(str, r.active))},{created},{pruned}\n"
 
 
-def run_decode(backend, params, learning, rows, rng, *, waves=None):
-    """Decode ``rows`` on a fresh decoder; returns (output text, table, registers)."""
-    from ..backends import open_bus
+def decode_rows(bus, params, learning, rows, rng):
+    """Decode ``rows`` through the driver on ``bus``: (output text, table, registers)."""
     from ..firmware.driver import ArmDecoderDriver
+    drv = ArmDecoderDriver(bus, params)
+    drv.configure(learning, ranges=[rng] * params.dims)
+    out = [format_result(drv.decode(x)) for x in rows]
+    return "".join(out), drv.read_table(), drv.registers()
+
+
+def run_decode(backend, params, learning, rows, rng, *, waves=None, build_dir=None):
+    """Decode ``rows`` on a fresh decoder of ``backend``: (output text, table, registers)."""
+    if backend in ("icarus", "verilator"):
+        from ..rtlsim.decode_job import run_job
+        return run_job(backend, params, learning, rows, rng, waves=waves, build_dir=build_dir)
+    from ..backends import open_bus
     bus = open_bus(backend, params, learning=learning, waves=waves)
     try:
-        drv = ArmDecoderDriver(bus, params)
-        drv.configure(learning, ranges=[rng] * params.dims)
-        out = [format_result(drv.decode(x)) for x in rows]
-        return "".join(out), drv.read_table(), drv.registers()
+        return decode_rows(bus, params, learning, rows, rng)
     finally:
         close = getattr(bus, "close", None)
         if close:
@@ -131,7 +143,8 @@ def _decode(args):
         lo = min(min(r) for r in rows)
         hi = max(max(r) for r in rows)
         rng = (lo, hi if hi > lo else lo + 1)
-    text, table, regs = run_decode(args.backend, params, learning, rows, rng, waves=args.waves)
+    text, table, regs = run_decode(args.backend, params, learning, rows, rng, waves=args.waves,
+                                   build_dir=args.build_dir)
     atomic_write_text(args.out, text)
     used = sum(n.valid for n in table)
     if args.state_out:

@@ -57,7 +57,7 @@ class RobotParams:
     period: float = 0.15
     phi_max: float = 40.0
     steer_step: float = 5.0
-    substeps: int = 2
+    substeps: int = 3
 
     @property
     def step_length(self):

@@ -152,6 +152,8 @@ class RayCaster:
         self._t = np.empty((r, s))
         self._u = np.empty((r, s))
         self._shape = (r, s)
+        #: How far behind a transducer (cm) a face still counts as hit (reads 0).
+        self.inside_margin = 3.0
 
     def cast_rays(self, x, y, psi):
         """Distance along every ray to the first edge it hits.
@@ -166,8 +168,9 @@ class RayCaster:
         Returns
         -------
         numpy.ndarray
-            Shape (8 * n_rays,), cm, sensor-major; ``inf`` where a ray hits nothing.
-            The array is a view of an internal buffer, overwritten by the next call.
+            Shape (8 * n_rays,), cm, sensor-major; ``inf`` where a ray hits nothing,
+            slightly negative where the transducer is pushed into an obstacle. A new
+            array.
         """
         c = math.cos(psi)
         s = math.sin(psi)
@@ -190,7 +193,10 @@ class RayCaster:
         den += 1e-30
         t = np.divide(tn, den, out=self._t)
         u = np.divide(sn, den, out=self._u)
-        np.copyto(u, 2.0, where=t <= 0.0)  # behind the transducer: a miss
+        # Behind the transducer: a miss - except within ``inside_margin``, which is a
+        # face the transducer has been pushed through (pymunk's contact slop and the
+        # transient overlap of a collision); that reads 0 after clipping.
+        np.copyto(u, 2.0, where=t <= -self.inside_margin)
         np.subtract(u, 0.5, out=u)
         np.abs(u, out=u)
         np.copyto(t, np.inf, where=u > 0.5)  # off the edge: a miss
@@ -204,7 +210,8 @@ class RayCaster:
         numpy.ndarray
             Shape (8,), a new array; ``inf`` where no ray of the beam hits anything.
         """
-        return self.cast_rays(x, y, psi).reshape(self.n_sensors, self.n_rays).min(axis=1)
+        r = self.cast_rays(x, y, psi).reshape(self.n_sensors, self.n_rays).min(axis=1)
+        return np.maximum(r, 0.0, out=r)
 
     def ray_segments(self, x, y, psi, lengths):
         """World-frame start and end points of each ray, for drawing.

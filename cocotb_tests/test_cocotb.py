@@ -1,0 +1,60 @@
+"""Run the cocotb testbenches (``tb_decoder.py``) on the Verilog that ``mba verilog``
+writes, for several decoder shapes, each with its own build directory, under Icarus
+(default) and Verilator.
+
+``SIM=icarus`` (default), ``SIM=verilator`` or ``SIM=all`` picks the simulators;
+``WAVES=1`` writes waves into each build directory.
+"""
+
+import os
+from pathlib import Path
+
+import pytest
+
+from mba.decoder.params import DecoderParams
+from mba.rtlsim import runner
+from mba.tools import verilator_env
+
+HERE = Path(__file__).resolve().parent
+SHAPES = {
+    "N16-n2-W8-L1": DecoderParams(neurons=16, dims=2, width=8, lanes=1),
+    "N32-n3-W6-L4": DecoderParams(neurons=32, dims=3, width=6, lanes=4, centre_frac=4),
+    "N128-n2-W8-L1": DecoderParams(),
+    "N64-n1-W12-L8": DecoderParams(neurons=64, dims=1, width=12, lanes=8, centre_frac=0),
+}
+
+
+def simulators():
+    want = os.environ.get("SIM", "icarus")
+    sims = list(runner.SIMULATORS) if want == "all" else [want]
+    out = []
+    for sim in sims:
+        marks = []
+        if sim == "verilator" and verilator_env() is None:
+            marks.append(pytest.mark.skip(reason="the verilator wheel is not installed"))
+        out.append(pytest.param(sim, marks=marks))
+    return out
+
+
+@pytest.fixture(scope="module", params=simulators())
+def sim(request):
+    return request.param
+
+
+@pytest.fixture(scope="module", params=list(SHAPES))
+def built(request, sim, tmp_path_factory):
+    params = SHAPES[request.param]
+    waves = os.environ.get("WAVES") == "1"
+    return runner.build(params, sim, build_root=tmp_path_factory.mktemp("sim_build"),
+                        waves=waves)
+
+
+@pytest.mark.parametrize("testcase", [
+    "test_directed_cases", "test_random_streams", "test_idle_and_backpressure",
+    "test_unmapped_and_readonly_accesses", "test_reset_during_a_decode",
+    "test_irq_follows_done"])
+def test_decoder(built, testcase):
+    steps = "300" if built.params.neurons <= 64 else "120"
+    runner.run(built, "tb_decoder", test_dir=HERE,
+               testcase=testcase, extra_env={"MBA_RANDOM_STEPS": steps},
+               waves=os.environ.get("WAVES") == "1")

@@ -1,0 +1,64 @@
+"""``mba decode --backend icarus|verilator``: the decode loop inside a cocotb simulation.
+
+:func:`run_job` (in the CLI's process) writes the job as JSON, builds the Verilog for
+the simulator and runs this module as a cocotb test; the test runs the same
+:func:`mba.decoder.cli.decode_rows` as the in-process backends, through the driver
+and the AXI4-Lite bus model, and writes the result as JSON for the CLI to pick up.
+"""
+
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+JOB_ENV = "MBA_DECODE_JOB"
+
+
+def run_job(sim, params, learning, rows, rng, *, waves=None, build_dir=None):
+    from ..errors import MbaError
+    from . import runner
+    with tempfile.TemporaryDirectory(prefix="mba-decode-") as tmp:
+        root = Path(build_dir) if build_dir else Path(tmp)
+        job = Path(tmp) / "job.json"
+        result = Path(tmp) / "result.json"
+        job.write_text(json.dumps({"learning": learning.to_dict(), "rows": rows,
+                                   "range": list(rng), "result": str(result)}))
+        built = runner.build(params, sim, build_root=root, waves=bool(waves))
+        try:
+            runner.run(built, "mba.rtlsim.decode_job", test_dir=Path(__file__).parent,
+                       extra_env={JOB_ENV: str(job)}, waves=bool(waves))
+        except SystemExit:
+            raise MbaError(f"the {sim} simulation failed; its log is above") from None
+        if waves:
+            found = sorted(Path(built.build_dir).glob("*.fst")) + \
+                sorted(Path(built.build_dir).glob("*.vcd"))
+            if found:
+                shutil.copyfile(found[0], waves)
+        out = json.loads(result.read_text())
+    from ..firmware.driver import Neuron
+    return out["text"], [Neuron(*n) for n in out["table"]], out["registers"]
+
+
+try:
+    import cocotb
+except ImportError:  # pragma: no cover - cocotb is a dependency
+    cocotb = None
+
+if cocotb is not None and os.environ.get(JOB_ENV):
+    @cocotb.test()
+    async def decode_job(dut):
+        from ..decoder.cli import decode_rows
+        from ..decoder.params import LearningParams
+        from .runner import params_from_env
+        from .testbench import BlockingBus, DecoderTestbench, bridge
+        job = json.loads(Path(os.environ[JOB_ENV]).read_text())
+        params = params_from_env()
+        learning = LearningParams(**job["learning"])
+        tb = DecoderTestbench(dut)
+        await tb.start()
+        text, table, regs = await bridge(decode_rows)(
+            BlockingBus(tb), params, learning, job["rows"], tuple(job["range"]))
+        Path(job["result"]).write_text(json.dumps({
+            "text": text, "table": [[n.valid, n.t, n.pr, list(n.c)] for n in table],
+            "registers": regs}))
