@@ -4,6 +4,8 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= runs/default
+# Simulators for the cocotb suites: icarus, verilator or all.
+SIM    ?= all
 
 .PHONY: install run test test-fast bench clean
 
@@ -29,10 +31,11 @@ run: install
 	$(BIN)/mba demo --out $(OUT)
 
 test: install
-	$(BIN)/python -m pytest -q -n 2
+	SIM=$(SIM) $(BIN)/python -m pytest -q -n 2
 
 bench: install
 	$(BIN)/python bench/bench_decoder.py
+	$(BIN)/python bench/bench_world.py
 
 clean:
 	rm -rf runs sim_build build .pytest_cache

@@ -27,7 +27,7 @@ def register(sub):
     p.add_argument("--out", required=True, metavar="OUT.csv")
     p.add_argument("--range", dest="range_", metavar="LOW:HIGH",
                    help="raw range of every dimension for the normaliser "
-                        "(default: the smallest and largest value in the input)")
+                        "(default: each dimension's smallest and largest value in the input)")
     p.add_argument("--state-out", metavar="STATE.json",
                    help="write the final neuron table (allocated neurons) as JSON")
     p.add_argument("--waves", metavar="FILE", help="write waves: a VCD (amaranth), an FST "
@@ -97,24 +97,28 @@ def format_result(r):
     return f"{' '.join(map(str, r.active))},{created},{pruned}\n"
 
 
-def decode_rows(bus, params, learning, rows, rng):
-    """Decode ``rows`` through the driver on ``bus``: (output text, table, registers)."""
+def decode_rows(bus, params, learning, rows, ranges):
+    """Decode ``rows`` through the driver on ``bus``: (output text, table, registers).
+
+    ``ranges`` is the raw (low, high) range of each dimension.
+    """
     from ..firmware.driver import ArmDecoderDriver
     drv = ArmDecoderDriver(bus, params)
-    drv.configure(learning, ranges=[rng] * params.dims)
+    drv.configure(learning, ranges=[tuple(r) for r in ranges])
     out = [format_result(drv.decode(x)) for x in rows]
     return "".join(out), drv.read_table(), drv.registers()
 
 
-def run_decode(backend, params, learning, rows, rng, *, waves=None, build_dir=None):
+def run_decode(backend, params, learning, rows, ranges, *, waves=None, build_dir=None):
     """Decode ``rows`` on a fresh decoder of ``backend``: (output text, table, registers)."""
     if backend in ("icarus", "verilator"):
         from ..rtlsim.decode_job import run_job
-        return run_job(backend, params, learning, rows, rng, waves=waves, build_dir=build_dir)
+        return run_job(backend, params, learning, rows, ranges, waves=waves,
+                       build_dir=build_dir)
     from ..backends import open_bus
     bus = open_bus(backend, params, learning=learning, waves=waves)
     try:
-        return decode_rows(bus, params, learning, rows, rng)
+        return decode_rows(bus, params, learning, rows, ranges)
     finally:
         close = getattr(bus, "close", None)
         if close:
@@ -138,13 +142,15 @@ def _decode(args):
     learning = learning_from_args(args)
     rows = read_inputs(args.input, params.dims)
     if args.range_:
-        rng = parse_range(args.range_)
+        ranges = [parse_range(args.range_)] * params.dims
     else:
-        lo = min(min(r) for r in rows)
-        hi = max(max(r) for r in rows)
-        rng = (lo, hi if hi > lo else lo + 1)
-    text, table, regs = run_decode(args.backend, params, learning, rows, rng, waves=args.waves,
-                                   build_dir=args.build_dir)
+        ranges = []
+        for i in range(params.dims):
+            lo = min(r[i] for r in rows)
+            hi = max(r[i] for r in rows)
+            ranges.append((lo, hi if hi > lo else lo + 1))
+    text, table, regs = run_decode(args.backend, params, learning, rows, ranges,
+                                   waves=args.waves, build_dir=args.build_dir)
     atomic_write_text(args.out, text)
     used = sum(n.valid for n in table)
     if args.state_out:
@@ -179,7 +185,7 @@ def _demo(args):
     digests = {}
     for backend in ("model", "amaranth"):
         t = time.perf_counter()
-        text, table, regs = run_decode(backend, params, learning, rows, (0, 660))
+        text, table, regs = run_decode(backend, params, learning, rows, [(0, 660)] * 2)
         dt = time.perf_counter() - t
         atomic_write_text(out / f"decode-{backend}.csv", text)
         digests[backend] = hashlib.sha256(text.encode()).hexdigest()

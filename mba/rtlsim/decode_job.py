@@ -15,7 +15,7 @@ from pathlib import Path
 JOB_ENV = "MBA_DECODE_JOB"
 
 
-def run_job(sim, params, learning, rows, rng, *, waves=None, build_dir=None):
+def run_job(sim, params, learning, rows, ranges, *, waves=None, build_dir=None):
     from ..errors import MbaError
     from . import runner
     with tempfile.TemporaryDirectory(prefix="mba-decode-") as tmp:
@@ -23,11 +23,13 @@ def run_job(sim, params, learning, rows, rng, *, waves=None, build_dir=None):
         job = Path(tmp) / "job.json"
         result = Path(tmp) / "result.json"
         job.write_text(json.dumps({"learning": learning.to_dict(), "rows": rows,
-                                   "range": list(rng), "result": str(result)}))
+                                   "ranges": [list(r) for r in ranges],
+                                   "result": str(result)}))
         built = runner.build(params, sim, build_root=root, waves=bool(waves))
         try:
             runner.run(built, "mba.rtlsim.decode_job", test_dir=Path(__file__).parent,
-                       extra_env={JOB_ENV: str(job)}, waves=bool(waves))
+                       extra_env={JOB_ENV: str(job), "COCOTB_LOG_LEVEL": "WARNING"},
+                       waves=bool(waves))
         except SystemExit:
             raise MbaError(f"the {sim} simulation failed; its log is above") from None
         if waves:
@@ -58,7 +60,7 @@ if cocotb is not None and os.environ.get(JOB_ENV):
         tb = DecoderTestbench(dut)
         await tb.start()
         text, table, regs = await bridge(decode_rows)(
-            BlockingBus(tb), params, learning, job["rows"], tuple(job["range"]))
+            BlockingBus(tb), params, learning, job["rows"], job["ranges"])
         Path(job["result"]).write_text(json.dumps({
             "text": text, "table": [[n.valid, n.t, n.pr, list(n.c)] for n in table],
             "registers": regs}))

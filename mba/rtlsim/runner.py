@@ -3,6 +3,7 @@ it through ``cocotb_tools.runner``: one build directory per parameter set and
 simulator, each with its own Verilog written by the same generator as
 ``mba verilog``."""
 
+import contextlib
 import json
 import os
 import sys
@@ -67,10 +68,26 @@ def build(params, sim="icarus", *, build_root=None, waves=False, verilog_fn=None
     else:
         verilog_fn(src)
     runner = _runner(sim)
-    args = ["-g2005"] if sim == "icarus" else ["-Wno-fatal", "--x-assign", "0",
-                                               "--x-initial", "0"]
-    runner.build(sources=[src], hdl_toplevel=toplevel, build_dir=build_dir,
-                 timescale=("1ns", "1ps"), build_args=args, always=True, waves=waves)
+    sources = [src]
+    if sim == "icarus":
+        args = ["-g2005"]
+        if waves:
+            # cocotb's own dump module is SystemVerilog; under -g2005 use this one.
+            dump = build_dir / "mba_waves.v"
+            dump.write_text("module mba_waves;\ninitial begin\n"
+                            f'  $dumpfile("{toplevel}.fst");\n'
+                            f"  $dumpvars(0, {toplevel});\nend\nendmodule\n")
+            sources.append(dump)
+            args += ["-s", "mba_waves"]
+        cocotb_waves = False
+    else:
+        args = ["-Wno-fatal", "--x-assign", "0", "--x-initial", "0"]
+        cocotb_waves = waves
+    with _no_waves_env():
+        runner.build(sources=sources, hdl_toplevel=toplevel, build_dir=build_dir,
+                     timescale=("1ns", "1ps"), build_args=args, always=True,
+                     waves=cocotb_waves)
+    runner._mba_waves = waves
     return Build(runner, sim, params, build_dir, toplevel)
 
 
@@ -92,10 +109,25 @@ def run(built, test_module, *, test_dir, testcase=None, extra_env=None, waves=Fa
 
 
 def _test(built, test_module, env, testcase, waves, seed):
-    return built.runner.test(test_module=test_module, hdl_toplevel=built.toplevel,
-                       test_dir=str(built.build_dir), build_dir=str(built.build_dir),
-                       testcase=testcase, extra_env=env, waves=waves, seed=seed,
-                       timescale=("1ns", "1ps"))
+    waves = waves and built.runner._mba_waves     # our dump module (see build) writes it
+    plusargs = []
+    with _no_waves_env():
+        return built.runner.test(test_module=test_module, hdl_toplevel=built.toplevel,
+                                 test_dir=str(built.build_dir),
+                                 build_dir=str(built.build_dir), testcase=testcase,
+                                 extra_env=env, waves=waves, seed=seed, plusargs=plusargs,
+                                 timescale=("1ns", "1ps"))
+
+
+@contextlib.contextmanager
+def _no_waves_env():
+    """cocotb's runner lets $WAVES override its argument; the callers here decide."""
+    saved = os.environ.pop("WAVES", None)
+    try:
+        yield
+    finally:
+        if saved is not None:
+            os.environ["WAVES"] = saved
 
 
 def params_from_env():
