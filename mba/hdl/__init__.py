@@ -12,6 +12,10 @@ One file per block of Fig. 4:
 ``neuron_unit.py``        neuron unit: counter, lanes, trackers, update pass
 ``control.py``            control unit: the decode FSM
 ``bus.py``                parameter and input-vector registers behind AXI4-Lite
-``decoder.py``            ``ArmDecoder``: all of the above
+``decoder.py``            ``ArmDecoder``: all of the above (``DecoderCore`` behind the
+                          register bus, an AXI4-Lite slave in front)
+``coprocessor.py``        ``Coprocessor``: K decoders behind one AXI4-Lite port
+``platform.py``           xc2v2000 platform, UART bridge board top, ISE build plan
+``synth.py``              yosys estimate against the xc2v2000, LUT-level counter
 ========================  ==========================================================
 """

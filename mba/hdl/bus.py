@@ -73,6 +73,9 @@ class AxiLiteSlave(wiring.Component):
         axi, reg = self.axi, self.reg
         resp = Signal(2)
         rdata = Signal(32)
+        # The response fields are valid only with their VALID; driving them from the
+        # response registers at all times costs no logic.
+        m.d.comb += [axi.bresp.eq(resp), axi.rresp.eq(resp), axi.rdata.eq(rdata)]
         with m.FSM():
             with m.State("IDLE"):
                 with m.If(axi.awvalid & axi.wvalid):
@@ -93,11 +96,11 @@ class AxiLiteSlave(wiring.Component):
                     with m.Else():
                         m.next = "RRESP"
             with m.State("BRESP"):
-                m.d.comb += [axi.bvalid.eq(1), axi.bresp.eq(resp)]
+                m.d.comb += axi.bvalid.eq(1)
                 with m.If(axi.bready):
                     m.next = "IDLE"
             with m.State("RRESP"):
-                m.d.comb += [axi.rvalid.eq(1), axi.rresp.eq(resp), axi.rdata.eq(rdata)]
+                m.d.comb += axi.rvalid.eq(1)
                 with m.If(axi.rready):
                     m.next = "IDLE"
         return m

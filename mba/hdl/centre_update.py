@@ -12,6 +12,8 @@ from amaranth import *
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
+from .threshold_update import shift_right
+
 __all__ = ["CentreUpdate"]
 
 
@@ -33,6 +35,10 @@ class CentreUpdate(wiring.Component):
     t : In(unsigned(tw))
         The neuron's threshold before eq. (2).
     alpha_shift : In(4)
+    load : In(1)
+        ``c_new`` = ``s`` (a created neuron's centre).
+    zero : In(1)
+        ``c_new`` = 0 (a cleared or pruned neuron); ``load`` wins.
     mul_a : Out(signed(cw + 1)) array
         ``S_i - C_ji``.
     mul_b : Out(signed(tw + 1)) array
@@ -52,6 +58,8 @@ class CentreUpdate(wiring.Component):
             "c": In(unsigned(cw)).array(dims),
             "t": In(unsigned(tw)),
             "alpha_shift": In(4),
+            "load": In(1),
+            "zero": In(1),
             "mul_a": Out(signed(cw + 1)).array(dims),
             "mul_b": Out(signed(tw + 1)).array(dims),
             "product": In(signed(cw + tw + 2)).array(dims),
@@ -60,21 +68,28 @@ class CentreUpdate(wiring.Component):
 
     def elaborate(self, platform):
         m = Module()
-        cw = self.cw
+        cw, tw = self.cw, self.tw
         top = (1 << cw) - 1
         for i in range(self.dims):
             m.d.comb += [
                 self.mul_a[i].eq(self.s[i] - self.c[i]),
                 self.mul_b[i].eq(self.t),
             ]
-            step = Signal(signed(cw + self.tw + 2 - cw), name=f"step{i}")
-            m.d.comb += step.eq((self.product[i] >> cw) >> self.alpha_shift)
-            v = Signal(signed(len(step) + 1), name=f"v{i}")
+            # |T (S - C)| < 2**(tw + cw), so floor(product / 2**cw) fits in tw + 1 bits.
+            q = Signal(signed(tw + 1), name=f"q{i}")
+            m.d.comb += q.eq(self.product[i][cw:cw + tw + 1])
+            step = shift_right(m, q, self.alpha_shift, f"step{i}")
+            v = Signal(signed(tw + 2), name=f"v{i}")
             m.d.comb += v.eq(self.c[i] + step)
-            with m.If(v < 0):
-                m.d.comb += self.c_new[i].eq(0)
-            with m.Elif(v > top):
-                m.d.comb += self.c_new[i].eq(top)
-            with m.Else():
-                m.d.comb += self.c_new[i].eq(v)
+            # Saturate (negative to 0, above the top code to top), load or zero: one
+            # 4-input function per bit of (v, s) and two mode bits shared by the bits.
+            neg = v[-1]
+            over = ~neg & v[cw:].any()
+            low = Signal(name=f"mode{i}_low")   # 0 (or, with high, s)
+            high = Signal(name=f"mode{i}_high") # top (or, with low, s)
+            m.d.comb += [
+                low.eq(self.load | self.zero | neg),
+                high.eq(self.load | (~self.zero & over)),
+            ]
+            m.d.comb += self.c_new[i].eq(Mux(high, Mux(low, self.s[i], top), Mux(low, 0, v[:cw])))
         return m

@@ -59,8 +59,9 @@ class ControlUnit(wiring.Component):
     busy : Out(1)
     finish : Out(1)
         The last cycle of a decode.
-    cycles : Out(32)
-        Cycles of the current decode so far, counting this one.
+    cycles : Out(cycle_bits)
+        Cycles of the current decode so far, counting this one (wide enough for the
+        longest decode; the CYCLES register zero-extends it).
     """
 
     def __init__(self, *, depth, index_bits):
@@ -68,6 +69,9 @@ class ControlUnit(wiring.Component):
             raise TypeError(f"depth must be an integer >= 2, not {depth!r}")
         self.depth = depth
         self.kw = max((depth + 1).bit_length(), index_bits + 1)
+        # The longest decode: NORM, SCAN (depth + 1), DECIDE and one UPDATE cycle per
+        # neuron (at most depth * lanes < 2 ** index_bits + 1 of them).
+        self.cycle_bits = (depth + 3 + (1 << index_bits)).bit_length()
         super().__init__({
             "start": In(1),
             "clear": In(1),
@@ -77,7 +81,7 @@ class ControlUnit(wiring.Component):
             "k": Out(self.kw),
             "busy": Out(1),
             "finish": Out(1),
-            "cycles": Out(32),
+            "cycles": Out(self.cycle_bits),
         })
 
     def elaborate(self, platform):
@@ -85,28 +89,28 @@ class ControlUnit(wiring.Component):
         D = self.depth
         phase, k = self.phase, self.k
         n_upd = Signal.like(self.updates)
-        count = Signal(32)
-        m.d.comb += [
-            self.busy.eq(phase != Phase.IDLE),
-            self.cycles.eq(count + 1),
-        ]
+        k_inc = Signal.like(k)
+        m.d.comb += k_inc.eq(k + 1)
+        # Counts the cycles of a decode, this one included: 1 in NORM.
+        count = self.cycles
+        m.d.comb += self.busy.eq(phase != Phase.IDLE)
         with m.If((phase != Phase.IDLE) & (phase != Phase.CLEAR)):
             m.d.sync += count.eq(count + 1)
 
         with m.Switch(phase):
             with m.Case(Phase.CLEAR):
-                m.d.sync += k.eq(k + 1)
+                m.d.sync += k.eq(k_inc)
                 with m.If(k == D - 1):
                     m.d.sync += [phase.eq(Phase.IDLE), k.eq(0)]
             with m.Case(Phase.IDLE):
                 with m.If(self.clear):
                     m.d.sync += [phase.eq(Phase.CLEAR), k.eq(0)]
                 with m.Elif(self.start):
-                    m.d.sync += [phase.eq(Phase.NORM), k.eq(0), count.eq(0)]
+                    m.d.sync += [phase.eq(Phase.NORM), k.eq(0), count.eq(1)]
             with m.Case(Phase.NORM):
                 m.d.sync += [phase.eq(Phase.SCAN), k.eq(1)]
             with m.Case(Phase.SCAN):
-                m.d.sync += k.eq(k + 1)
+                m.d.sync += k.eq(k_inc)
                 with m.If(k == D + 1):
                     m.d.sync += [phase.eq(Phase.DECIDE), k.eq(0)]
             with m.Case(Phase.DECIDE):
@@ -116,8 +120,8 @@ class ControlUnit(wiring.Component):
                 with m.Else():
                     m.d.sync += [phase.eq(Phase.UPDATE), k.eq(0), n_upd.eq(self.updates)]
             with m.Case(Phase.UPDATE):
-                m.d.sync += k.eq(k + 1)
-                with m.If(k == n_upd - 1):
+                m.d.sync += k.eq(k_inc)
+                with m.If(k_inc == n_upd):
                     m.d.comb += self.finish.eq(1)
                     m.d.sync += [phase.eq(Phase.IDLE), k.eq(0)]
         return m

@@ -5,6 +5,10 @@ map in :mod:`mba.decoder.regmap`), :class:`~.normaliser.Normaliser`,
 :class:`~.neuron_unit.NeuronUnit`, :class:`~.memory.NeuronMemory`,
 :class:`~.control.ControlUnit`, and the n multipliers that the normaliser and the
 centre-update unit share.
+
+:class:`DecoderCore` is the decoder behind the internal register bus; :class:`ArmDecoder`
+puts an :class:`~.bus.AxiLiteSlave` in front of it. A coprocessor
+(:mod:`.coprocessor`) puts one AXI4-Lite slave in front of several cores.
 """
 
 from amaranth import *
@@ -21,10 +25,20 @@ from .memory import NeuronLayout, NeuronMemory
 from .neuron_unit import NeuronUnit
 from .normaliser import Normaliser
 
-__all__ = ["ArmDecoder", "ADDR_WIDTH"]
+__all__ = ["ArmDecoder", "DecoderCore", "ADDR_WIDTH"]
 
 #: Byte-address bits of one decoder's window.
 ADDR_WIDTH = (WINDOW_BYTES - 1).bit_length()
+
+
+def _check(params, learning):
+    if params is None:
+        params = DecoderParams()
+    if not isinstance(params, DecoderParams):
+        raise TypeError(f"params must be a DecoderParams, not {params!r}")
+    if learning is not None and not isinstance(learning, LearningParams):
+        raise TypeError(f"learning must be a LearningParams, not {learning!r}")
+    return params, learning or LearningParams()
 
 
 class ArmDecoder(wiring.Component):
@@ -48,17 +62,53 @@ class ArmDecoder(wiring.Component):
     """
 
     def __init__(self, params=None, *, learning=None):
-        if params is None:
-            params = DecoderParams()
-        if not isinstance(params, DecoderParams):
-            raise TypeError(f"params must be a DecoderParams, not {params!r}")
-        if learning is not None and not isinstance(learning, LearningParams):
-            raise TypeError(f"learning must be a LearningParams, not {learning!r}")
-        self.params = params
-        self.learning = learning or LearningParams()
-        self.regmap = register_map(params)
+        self.params, self.learning = _check(params, learning)
+        self.regmap = register_map(self.params)
         super().__init__({
             "s_axil": In(AxiLiteSignature(ADDR_WIDTH)),
+            "irq": Out(1),
+            "busy": Out(1),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        m.submodules.axi = axi = AxiLiteSlave(addr_width=ADDR_WIDTH)
+        m.submodules.core = core = DecoderCore(self.params, learning=self.learning)
+        wiring.connect(m, wiring.flipped(self.s_axil), axi.axi)
+        wiring.connect(m, axi.reg, core.bus)
+        m.d.comb += [self.irq.eq(core.irq), self.busy.eq(core.busy)]
+        return m
+
+
+class DecoderCore(wiring.Component):
+    """One ARM decoder behind the internal register bus (:data:`~.bus.RegisterBusSignature`).
+
+    A request is acknowledged one cycle after it is seen (two for a table load), as
+    in ``docs/arm-decoder.md``, "Timing". ``bus.rdata`` and ``bus.err`` are zero
+    except in the acknowledge cycle, so that a coprocessor can OR several cores'.
+
+    Parameters
+    ----------
+    params : DecoderParams
+    learning : LearningParams, optional
+
+    Attributes
+    ----------
+    bus : In(RegisterBusSignature(12))
+    start : In(1)
+        Start a decode, as CTRL.START does (ignored while busy); the coprocessor's
+        START register drives it. Not while a request of ``bus`` is in progress (the
+        coprocessor's one bus guarantees that: START is a request of its own).
+    irq : Out(1)
+    busy : Out(1)
+    """
+
+    def __init__(self, params=None, *, learning=None):
+        self.params, self.learning = _check(params, learning)
+        self.regmap = register_map(self.params)
+        super().__init__({
+            "bus": In(RegisterBusSignature(ADDR_WIDTH)),
+            "start": In(1),
             "irq": Out(1),
             "busy": Out(1),
         })
@@ -71,9 +121,7 @@ class ArmDecoder(wiring.Component):
         lb = p.lane_bits
         reset = self.learning.registers(p)
 
-        m.submodules.axi = axi = AxiLiteSlave(addr_width=ADDR_WIDTH)
-        wiring.connect(m, wiring.flipped(self.s_axil), axi.axi)
-        bus = axi.reg
+        bus = self.bus
 
         m.submodules.control = ctl = ControlUnit(depth=p.depth, index_bits=ib)
         m.submodules.neuron_unit = nu = NeuronUnit(p, lfsr_reset=lfsr_seed(reset["LFSR"]))
@@ -91,7 +139,7 @@ class ArmDecoder(wiring.Component):
         gamma_shift = Signal(4, init=reset["GAMMA_SHIFT"])
         eta_shift = Signal(4, init=reset["ETA_SHIFT"])
         prune_at = Signal(16, init=reset["PRUNE_AT"])
-        cycles = Signal(32)
+        cycles = Signal(ctl.cycle_bits)
         decodes = Signal(32)
         raw = [Signal(signed(RAW_BITS), name=f"raw{i}") for i in range(n)]
         offset = [Signal(signed(RAW_BITS), name=f"offset{i}") for i in range(n)]
@@ -132,35 +180,71 @@ class ArmDecoder(wiring.Component):
 
         # Memory ports: the neuron unit while busy, the bus's table access when idle.
         table_bank = table_index[:lb] if lb else C(0, 1)
-        table_addr = table_index >> lb
         table_rd_idx = Signal(ib)  # neuron the table access reads this cycle
         m.d.comb += table_rd_idx.eq(table_index)
         table_wr = Signal()        # store the shadow at table_index this cycle
+        # Port A: the neuron unit's reads, the table commit; port B: the neuron unit's
+        # writes (it writes only while busy), the table load. The commit is stored in the
+        # cycle after the request (the bus transaction is still running, so no decode can
+        # start in between); a registered enable also keeps synthesis from merging the
+        # two write ports into one, which would put a multiplexer back on the data.
+        commit = Signal()
+        commit_idx = Signal(ib)
+        m.d.sync += commit.eq(table_wr)
+        with m.If(table_wr):
+            m.d.sync += commit_idx.eq(table_index)
+        commit_bank = commit_idx[:lb] if lb else C(0, 1)
         for l in range(L):
             with m.If(ctl.busy):
-                m.d.comb += [mem.rd_addr[l].eq(nu.rd_addr[l]), mem.wr_addr[l].eq(nu.wr_addr[l]),
-                             mem.wr_data[l].eq(nu.wr_data[l]), mem.wr_en[l].eq(nu.wr_en[l])]
+                m.d.comb += [mem.rd_addr[l].eq(nu.rd_addr[l]), mem.wr_addr[l].eq(nu.wr_addr[l])]
             with m.Else():
-                m.d.comb += [mem.rd_addr[l].eq(table_rd_idx >> lb), mem.wr_addr[l].eq(table_addr),
-                             mem.wr_data[l].eq(shadow), mem.wr_en[l].eq(table_wr & (table_bank == l))]
-            m.d.comb += nu.rd_data[l].eq(mem.rd_data[l])
+                m.d.comb += [mem.rd_addr[l].eq(commit_idx >> lb),
+                             mem.wr_addr[l].eq(table_rd_idx >> lb)]
+            m.d.comb += [
+                mem.wr_data[l].eq(nu.wr_data[l]), mem.wr_en[l].eq(nu.wr_en[l]),
+                mem.a_wr_data[l].eq(shadow), mem.a_wr_en[l].eq(commit & (commit_bank == l)),
+                nu.rd_data[l].eq(mem.rd_data[l]),
+            ]
 
         # -------------------------------------------------------- register bus
         start = Signal()
         clear = Signal()
-        m.d.comb += [ctl.start.eq(start), ctl.clear.eq(clear)]
+        m.d.comb += [ctl.start.eq(start | self.start), ctl.clear.eq(clear)]
         stage = Signal(2)          # 0: new request, 1: acknowledge, 2: loading the shadow
         rdata = Signal(32)
         err = Signal()
         m.d.comb += [bus.rdata.eq(rdata), bus.err.eq(err), bus.ack.eq(stage == 1)]
         word = bus.wdata
+        addr = bus.addr
         act_words = p.active_words
-        m.d.comb += nu.act_addr.eq(bus.addr[2:])
+        m.d.comb += nu.act_addr.eq(addr[2:])
+
+        # Address decoding. The registers other than ACTIVE lie in the first 256 bytes
+        # (64 words, selected by addr[2:8]); ACTIVE is the upper half of the window.
+        fixed = [r for r in rm if not r.name.startswith("ACTIVE")]
+        assert all(r.offset < _FIXED_BYTES for r in fixed) and OFF_ACTIVE >= _FIXED_BYTES
+        widx = addr[2:8]
+        low_ok = Signal()          # word aligned and inside the first 256 bytes
+        m.d.comb += low_ok.eq((addr[:2] == 0) & (addr[8:] == 0))
+        mapped = sum(1 << (r.offset >> 2) for r in fixed)
+        writable = sum(1 << (r.offset >> 2) for r in fixed if r.access != "ro")
+        in_active = Signal()
+        m.d.comb += in_active.eq((addr[:2] == 0) & (addr[2:] >= (OFF_ACTIVE >> 2))
+                                 & (addr[2:] < (OFF_ACTIVE >> 2) + act_words))
+        rd_ok = Signal()
+        wr_ok = Signal()
+        m.d.comb += [
+            rd_ok.eq((low_ok & C(mapped, 64).bit_select(widx, 1)) | in_active),
+            wr_ok.eq(low_ok & C(writable, 64).bit_select(widx, 1)),
+        ]
+
+        def hit(name):
+            """This request addresses register ``name`` (given ``low_ok``)."""
+            return low_ok & (widx == (rm[name].offset >> 2))
 
         def read_value(name):
             """The word a read of register ``name`` returns."""
             r = rm[name]
-            f = r.field
             if name == "ID":
                 return C(ID_VALUE, 32)
             if name == "CONFIG0":
@@ -252,58 +336,77 @@ class ArmDecoder(wiring.Component):
                 return [scale[int(name[10:])].eq(f("VALUE"))], []
             raise AssertionError(name)
 
-        fixed = [r for r in rm if not r.name.startswith("ACTIVE")]
+        # The read data: a mux tree over the word index in which unmapped words are
+        # don't-cares (an unmapped read returns 0 through the error path below).
+        fixed_word = _mux_tree({r.offset >> 2: read_value(r.name) for r in fixed}, widx)
+        kword = addr[2:11]         # ACTIVE word index (addr[11] is set in ACTIVE)
+        act_lo = Mux((kword << 1) < nu.count, nu.act_lo, INDEX_NONE)
+        act_hi = Mux((kword << 1) + 1 < nu.count, nu.act_hi, INDEX_NONE)
+        active_word = Cat(act_lo.as_unsigned()[:16], act_hi.as_unsigned()[:16])
+        rd_word = Signal(32)
+        m.d.comb += rd_word.eq(Mux(addr[11], active_word, fixed_word))
+
+        index_ok = Signal()        # a TABLE_INDEX write names a neuron
+        m.d.comb += index_ok.eq(word[:16] < p.neurons)
+        wr_err = Signal()
+        m.d.comb += wr_err.eq(~wr_ok | ctl.busy | (bus.wstrb != 0b1111)
+                              | (hit("TABLE_INDEX") & ~index_ok))
+
         with m.If(stage == 1):
-            m.d.sync += stage.eq(0)
+            m.d.sync += [stage.eq(0), rdata.eq(0), err.eq(0)]
         with m.Elif(stage == 2):
-            m.d.sync += [shadow.eq(Array(d.as_value() for d in mem.rd_data)[table_bank]),
+            m.d.sync += [shadow.eq(Array(d.as_value() for d in mem.b_rd_data)[table_bank]),
                          stage.eq(1)]
         with m.Elif(bus.valid):
-            m.d.sync += [stage.eq(1), err.eq(0), rdata.eq(0)]
-            with m.If(~bus.write):
-                with m.Switch(bus.addr):
-                    for r in fixed:
-                        with m.Case(r.offset):
-                            m.d.sync += rdata.eq(read_value(r.name))
-                    with m.Case(*[OFF_ACTIVE + 4 * kk for kk in range(act_words)]):
-                        kword = bus.addr[2:] - (OFF_ACTIVE >> 2)
-                        lo = Mux((kword << 1) < nu.count, nu.act_lo, INDEX_NONE)
-                        hi = Mux((kword << 1) + 1 < nu.count, nu.act_hi, INDEX_NONE)
-                        m.d.sync += rdata.eq(Cat(lo.as_unsigned()[:16], hi.as_unsigned()[:16]))
-                    with m.Default():
-                        m.d.sync += err.eq(1)
-            with m.Elif(ctl.busy | (bus.wstrb != 0b1111)):
-                m.d.sync += err.eq(1)
-            with m.Else():
-                with m.Switch(bus.addr):
-                    for r in fixed:
-                        if r.access == "ro":
-                            continue
-                        with m.Case(r.offset):
-                            if r.name == "TABLE_INDEX":
-                                idx = word[:16]
-                                with m.If(idx < p.neurons):
-                                    m.d.comb += table_rd_idx.eq(idx)
-                                    m.d.sync += [table_index.eq(idx), stage.eq(2)]
-                                with m.Else():
-                                    m.d.sync += err.eq(1)
-                            elif r.name == "TABLE_CTRL":
-                                commit = word[r.field("COMMIT").lsb]
-                                nxt = word[r.field("NEXT").lsb]
-                                m.d.comb += table_wr.eq(commit)
-                                with m.If(nxt):
-                                    new_idx = Signal(ib, name="next_index")
-                                    m.d.comb += new_idx.eq(Mux(table_index == p.neurons - 1, 0,
-                                                               table_index + 1))
-                                    m.d.sync += [table_index.eq(new_idx), stage.eq(2)]
-                                    m.d.comb += table_rd_idx.eq(new_idx)
-                            else:
-                                sync, comb = write_effects(r.name)
-                                m.d.sync += sync
-                                m.d.comb += comb
-                    with m.Default():
-                        m.d.sync += err.eq(1)
+            m.d.sync += [stage.eq(1), err.eq(Mux(bus.write, wr_err, ~rd_ok))]
+            with m.If(~bus.write & rd_ok):
+                m.d.sync += rdata.eq(rd_word)
+            with m.Elif(~wr_err):
+                for r in fixed:
+                    if r.access == "ro":
+                        continue
+                    with m.If(hit(r.name)):
+                        if r.name == "TABLE_INDEX":
+                            idx = word[:16]
+                            m.d.comb += table_rd_idx.eq(idx)
+                            m.d.sync += [table_index.eq(idx), stage.eq(2)]
+                        elif r.name == "TABLE_CTRL":
+                            commit = word[r.field("COMMIT").lsb]
+                            nxt = word[r.field("NEXT").lsb]
+                            m.d.comb += table_wr.eq(commit)
+                            with m.If(nxt):
+                                new_idx = Signal(ib, name="next_index")
+                                m.d.comb += new_idx.eq(Mux(table_index == p.neurons - 1, 0,
+                                                           table_index + 1))
+                                m.d.sync += [table_index.eq(new_idx), stage.eq(2)]
+                                m.d.comb += table_rd_idx.eq(new_idx)
+                        else:
+                            sync, comb = write_effects(r.name)
+                            m.d.sync += sync
+                            m.d.comb += comb
         return m
+
+
+#: Bytes at the start of a window that hold every register but ACTIVE.
+_FIXED_BYTES = 0x100
+
+
+def _mux_tree(entries, sel):
+    """A mux tree selecting ``entries[sel]`` (``entries``: index -> value); an index
+    with no entry is a don't-care, so a subtree without entries costs nothing."""
+    def build(lo, bits):
+        here = {k: v for k, v in entries.items() if lo <= k < lo + (1 << bits)}
+        if not here:
+            return None
+        if bits == 0:
+            return here[lo]
+        half = 1 << (bits - 1)
+        a = build(lo, bits - 1)
+        b = build(lo + half, bits - 1)
+        if a is None or b is None:
+            return b if a is None else a
+        return Mux(sel[bits - 1], b, a)
+    return build(0, len(sel))
 
 
 def _pack(reg, **values):

@@ -38,14 +38,22 @@ class ManhattanDistance(wiring.Component):
 
     def elaborate(self, platform):
         m = Module()
+        cw = self.cw
         terms = []
+        signs = []
         for i in range(self.dims):
-            diff = Signal(signed(self.cw + 1), name=f"diff{i}")
+            diff = Signal(signed(cw + 1), name=f"diff{i}")
             m.d.comb += diff.eq(self.s[i] - self.c[i])
-            terms.append(abs(diff))
+            # |diff| = (diff XOR sign) + sign: the XOR folds into the adder's LUTs and
+            # the +1 of each negative term is added once, as a count of the signs.
+            sign = diff[cw]
+            ones = Signal(cw, name=f"ones{i}")
+            m.d.comb += ones.eq(diff[:cw] ^ sign.replicate(cw))
+            terms.append(ones)
+            signs.append(sign)
         # A balanced adder tree keeps the LUT depth at log2(n) adders.
         while len(terms) > 1:
             terms = [terms[k] + terms[k + 1] if k + 1 < len(terms) else terms[k]
                      for k in range(0, len(terms), 2)]
-        m.d.comb += self.d.eq(terms[0])
+        m.d.comb += self.d.eq(terms[0] + sum(signs[1:], signs[0].as_unsigned()))
         return m

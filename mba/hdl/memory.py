@@ -1,8 +1,9 @@
 """Memory unit (Fig. 4): the neuron table in L banks of synchronous-read memory.
 
 Neuron j lives in bank j mod L at address j div L. Each bank is an
-``amaranth.lib.memory.Memory`` with one synchronous read port and one write port, so
-synthesis maps it to block RAM (RAMB16 on Virtex-II).
+``amaranth.lib.memory.Memory`` with two synchronous read/write port pairs (a read port
+and a write port on one address), so synthesis maps it to dual-port block RAM
+(RAMB16_S36_S36 on Virtex-II).
 """
 
 from amaranth import *
@@ -12,7 +13,10 @@ from amaranth.lib.wiring import In, Out
 
 from ..decoder.params import PR_BITS, DecoderParams
 
-__all__ = ["NeuronLayout", "NeuronMemory"]
+__all__ = ["NeuronLayout", "NeuronMemory", "BLOCK_RAM_FROM"]
+
+#: Tables of at least this many neurons are marked for block RAM (``ram_style``).
+BLOCK_RAM_FROM = 128
 
 
 class NeuronLayout(data.StructLayout):
@@ -28,7 +32,11 @@ class NeuronLayout(data.StructLayout):
 
 
 class NeuronMemory(wiring.Component):
-    """The neuron table.
+    """The neuron table: per bank, a block RAM with two read/write ports.
+
+    Port A reads for the neuron unit (SCAN, UPDATE) and writes the bus's table commit;
+    port B writes for the neuron unit (CLEAR, DECIDE, UPDATE) and reads the bus's table
+    load. Neither port's write data needs a multiplexer: each port has one writer.
 
     Parameters
     ----------
@@ -37,9 +45,15 @@ class NeuronMemory(wiring.Component):
     Attributes
     ----------
     rd_addr : In array, one per bank
+        Port A's address.
     rd_data : Out(NeuronLayout) array
-        The word at ``rd_addr`` of the previous cycle.
+        Port A: the word at ``rd_addr`` of the previous cycle.
+    a_wr_data, a_wr_en : In arrays
+        Port A's write (at ``rd_addr``).
     wr_addr, wr_data, wr_en : In arrays, one per bank
+        Port B's address and write.
+    b_rd_data : Out(NeuronLayout) array
+        Port B: the word at ``wr_addr`` of the previous cycle.
     """
 
     def __init__(self, params):
@@ -51,24 +65,32 @@ class NeuronMemory(wiring.Component):
         super().__init__({
             "rd_addr": In(aw).array(params.lanes),
             "rd_data": Out(layout).array(params.lanes),
+            "a_wr_data": In(layout).array(params.lanes),
+            "a_wr_en": In(1).array(params.lanes),
             "wr_addr": In(aw).array(params.lanes),
             "wr_data": In(layout).array(params.lanes),
             "wr_en": In(1).array(params.lanes),
+            "b_rd_data": Out(layout).array(params.lanes),
         })
 
     def elaborate(self, platform):
         m = Module()
         p = self.params
+        # From N = 128 on, the table goes into block RAM whatever the bank depth (a
+        # synthesis tool would put 16-word banks into LUT RAM); smaller tables are left
+        # to the tool.
+        attrs = {"ram_style": "block"} if p.neurons >= BLOCK_RAM_FROM else None
         for b in range(p.lanes):
-            mem = Memory(shape=NeuronLayout(p), depth=p.depth, init=[])
+            mem = Memory(shape=NeuronLayout(p), depth=p.depth, init=[], attrs=attrs)
             m.submodules[f"bank{b}"] = mem
-            rd = mem.read_port()
-            wr = mem.write_port()
+            rd_a, wr_a = mem.read_port(), mem.write_port()
+            rd_b, wr_b = mem.read_port(), mem.write_port()
             m.d.comb += [
-                rd.addr.eq(self.rd_addr[b]),
-                self.rd_data[b].eq(rd.data),
-                wr.addr.eq(self.wr_addr[b]),
-                wr.data.eq(self.wr_data[b]),
-                wr.en.eq(self.wr_en[b]),
+                rd_a.addr.eq(self.rd_addr[b]), wr_a.addr.eq(self.rd_addr[b]),
+                self.rd_data[b].eq(rd_a.data),
+                wr_a.data.eq(self.a_wr_data[b]), wr_a.en.eq(self.a_wr_en[b]),
+                rd_b.addr.eq(self.wr_addr[b]), wr_b.addr.eq(self.wr_addr[b]),
+                self.b_rd_data[b].eq(rd_b.data),
+                wr_b.data.eq(self.wr_data[b]), wr_b.en.eq(self.wr_en[b]),
             ]
         return m

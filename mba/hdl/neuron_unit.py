@@ -18,7 +18,7 @@ from .control import Phase
 from .distance import ManhattanDistance
 from .memory import NeuronLayout
 from .pruning import Pruning
-from .threshold_update import ThresholdUpdate, decay
+from .threshold_update import ThresholdUpdate
 
 __all__ = ["NeuronUnit"]
 
@@ -32,6 +32,12 @@ def _first(m, bits, name):
             m.d.comb += idx.eq(i)
     m.d.comb += anyb.eq(Cat(*bits).any())
     return idx, anyb
+
+
+def _pick(values, index):
+    """``values[index]``; with one value, that value (an index signal is at least one
+    bit wide, and an Array indexed out of range would cost a gate per bit)."""
+    return values[0] if len(values) == 1 else Array(values)[index]
 
 
 def _argmin(m, keys, enables, name):
@@ -152,7 +158,10 @@ class NeuronUnit(wiring.Component):
         s2_vld = [Signal(name=f"s2_vld{l}") for l in range(L)]
         s2_d = [Signal(p.tw, name=f"s2_d{l}") for l in range(L)]
         s2_pr = [Signal(PR_BITS, name=f"s2_pr{l}") for l in range(L)]
-        m.d.sync += [s2_en.eq(s1_en), s2_addr.eq(k - 1)]
+        # s2_addr = k - 1 of the previous cycle: in SCAN, k steps by one each cycle (from
+        # 0 in NORM), so it is k delayed by two cycles.
+        k_prev = Signal(aw)
+        m.d.sync += [s2_en.eq(s1_en), k_prev.eq(k), s2_addr.eq(k_prev)]
         for l in range(L):
             dist = ManhattanDistance(dims=n, cw=p.cw)
             m.submodules[f"distance{l}"] = dist
@@ -169,10 +178,14 @@ class NeuronUnit(wiring.Component):
         # Trackers, reset in NORM, updated by stage 2.
         cnt = [Signal(range(D + 1), name=f"cnt{l}") for l in range(L)]
         lists = []
+        # One address per list (SCAN writes, DECIDE and UPDATE read), so that each
+        # maps to single-port LUT RAM.
+        list_addr = [Signal(range(D), name=f"list{l}_addr") for l in range(L)]
         for l in range(L):
             lst = Memory(shape=unsigned(aw), depth=D, init=[])
             m.submodules[f"list{l}"] = lst
             lists.append((lst.write_port(), lst.read_port(domain="comb")))
+            m.d.comb += [lists[l][0].addr.eq(list_addr[l]), lists[l][1].addr.eq(list_addr[l])]
         used = Signal(ib + 1)
         free_found = Signal()
         free_idx = Signal(ib)
@@ -194,7 +207,7 @@ class NeuronUnit(wiring.Component):
         with m.Elif((phase == Phase.SCAN) & s2_en):
             for l in range(L):
                 wp = lists[l][0]
-                m.d.comb += [wp.addr.eq(cnt[l]), wp.data.eq(s2_addr), wp.en.eq(s2_act[l])]
+                m.d.comb += [wp.data.eq(s2_addr), wp.en.eq(s2_act[l])]
                 m.d.sync += cnt[l].eq(cnt[l] + s2_act[l])
             m.d.sync += used.eq(used + popcount)
             with m.If(any_free & ~free_found):
@@ -229,11 +242,8 @@ class NeuronUnit(wiring.Component):
         ]
         prune = Signal()        # prune cand_idx in this decode's UPDATE
         pr_decay = Signal()     # several active: step 5's Pr decay applies
-        t_ini_new = decay(m, self.t_ini, self.t_min, self.gamma_shift, "t_ini")
-        m.d.comb += [
-            self.t_ini_new.eq(t_ini_new),
-            self.t_ini_we.eq((phase == Phase.DECIDE) & ~create),
-        ]
+        # Eq. (3) in DECIDE uses the threshold-update unit of eq. (2), idle until UPDATE.
+        m.d.comb += self.t_ini_we.eq((phase == Phase.DECIDE) & ~create)
 
         # Results.
         out_count = Signal(ib + 1)
@@ -242,13 +252,18 @@ class NeuronUnit(wiring.Component):
             om = Memory(shape=unsigned(ib), depth=max(2, p.active_words), init=[])
             m.submodules[f"active{h}"] = om
             outs.append((om.write_port(), om.read_port(domain="comb")))
-        m.d.comb += [outs[0][1].addr.eq(self.act_addr), outs[1][1].addr.eq(self.act_addr),
+        # One address for both ports (single-port LUT RAM): the bus reads the list when
+        # no decode writes it (ACTIVE is defined only once DONE).
+        out_addr = Signal.like(self.act_addr)
+        writing = (phase == Phase.DECIDE) | (phase == Phase.UPDATE)
+        m.d.comb += out_addr.eq(Mux(writing, out_count >> 1, self.act_addr))
+        m.d.comb += [outs[0][1].addr.eq(out_addr), outs[1][1].addr.eq(out_addr),
                      self.act_lo.eq(outs[0][1].data), self.act_hi.eq(outs[1][1].data)]
         append = Signal()
         append_idx = Signal(ib)
         for h in range(2):
             wp = outs[h][0]
-            m.d.comb += [wp.addr.eq(out_count >> 1), wp.data.eq(append_idx),
+            m.d.comb += [wp.addr.eq(out_addr), wp.data.eq(append_idx),
                          wp.en.eq(append & (out_count[0] == h))]
         with m.If(append):
             m.d.sync += out_count.eq(out_count + 1)
@@ -277,7 +292,7 @@ class NeuronUnit(wiring.Component):
             m.d.comb += later[l].eq(nonempty[l] & (cur_lane < l) if l else 0)
         next_lane, _ = _first(m, later, "next")
         cnt_cur = Signal(range(D + 1))
-        m.d.comb += cnt_cur.eq(Array(cnt)[cur_lane])
+        m.d.comb += cnt_cur.eq(_pick(cnt, cur_lane))
         item_lane = Signal.like(cur_lane)
         item_pos = Signal.like(cur_pos)
         with m.If(phase == Phase.DECIDE):
@@ -287,14 +302,14 @@ class NeuronUnit(wiring.Component):
         with m.Else():
             m.d.comb += [item_lane.eq(next_lane), item_pos.eq(0)]
         for l in range(L):
-            m.d.comb += lists[l][1].addr.eq(item_pos)
+            m.d.comb += list_addr[l].eq(Mux(phase == Phase.SCAN, cnt[l], item_pos))
         item_addr = Signal(aw)
         with m.If((phase == Phase.DECIDE) & absorb):
             near_lane_bits = near_idx[:lb] if lb else C(0, 1)
             m.d.comb += item_addr.eq(near_idx >> lb)
             m.d.comb += item_lane.eq(near_lane_bits)
         with m.Else():
-            m.d.comb += item_addr.eq(Array(lst[1].data for lst in lists)[item_lane])
+            m.d.comb += item_addr.eq(_pick([lst[1].data for lst in lists], item_lane))
         with m.If((phase == Phase.DECIDE) | (phase == Phase.UPDATE)):
             m.d.sync += [cur_lane.eq(item_lane), cur_pos.eq(item_pos)]
 
@@ -305,7 +320,7 @@ class NeuronUnit(wiring.Component):
         m.d.comb += u_idx.eq(index(u_addr, u_lane))
 
         old = Signal(NeuronLayout(p))
-        m.d.comb += old.eq(Array(d.as_value() for d in self.rd_data)[u_lane])
+        m.d.comb += old.eq(_pick([d.as_value() for d in self.rd_data], u_lane))
         m.submodules.centre_update = cu = CentreUpdate(dims=n, cw=p.cw, tw=p.tw)
         m.submodules.threshold_update = tu = ThresholdUpdate(tw=p.tw)
         m.d.comb += [cu.s[i].eq(s_c[i]) for i in range(n)]
@@ -314,17 +329,37 @@ class NeuronUnit(wiring.Component):
         m.d.comb += [self.mul_a[i].eq(cu.mul_a[i]) for i in range(n)]
         m.d.comb += [self.mul_b[i].eq(cu.mul_b[i]) for i in range(n)]
         m.d.comb += [cu.product[i].eq(self.product[i]) for i in range(n)]
+
+        # The neuron written this cycle is the pruned one: registered with u_addr (from
+        # the item read in the previous cycle), so that the compare is not in front of
+        # the datapath. In DECIDE, prune and pruned_idx are being decided (cand_idx is
+        # what pruned_idx becomes); in UPDATE they hold.
+        is_pruned = Signal()
+        prune_now = Signal()
+        m.d.comb += prune_now.eq(Mux(phase == Phase.DECIDE, prune_step & pruning.prune, prune))
+        m.d.sync += is_pruned.eq(prune_now & (index(item_addr, item_lane) == cand_idx))
+
+        # The word that port B writes comes out of the update datapath in every phase:
+        # CLEAR and a pruned neuron (zero) write zeros; DECIDE (load) the created
+        # neuron (C = S, T = T_ini, Pr = 1); UPDATE eqs. (1), (2) and step 5.
+        load = Signal()
+        zero = Signal()
         m.d.comb += [
-            tu.t.eq(old.t), tu.t_min.eq(self.t_min), tu.gamma_shift.eq(self.gamma_shift),
-            tu.pr.eq(old.pr), tu.pr_min.eq(self.pr_min), tu.eta_shift.eq(self.eta_shift),
-            tu.pr_decay.eq(pr_decay),
+            load.eq(phase == Phase.DECIDE),
+            zero.eq((phase == Phase.CLEAR) | ((phase == Phase.UPDATE) & is_pruned)),
+            cu.load.eq(load), cu.zero.eq(zero),
+            # In DECIDE, T_ini: eq. (3) (t_ini_new), or kept for a created neuron.
+            tu.t.eq(Mux(zero, 0, Mux(load, self.t_ini, old.t))),
+            tu.t_hold.eq((load & create) | zero),
+            self.t_ini_new.eq(tu.t_new),
+            tu.t_min.eq(self.t_min), tu.gamma_shift.eq(self.gamma_shift),
+            tu.pr.eq(Mux(load, PR_ONE, Mux(zero, 0, old.pr))),
+            tu.pr_hold.eq(load | zero | ~pr_decay),
+            tu.pr_min.eq(self.pr_min), tu.eta_shift.eq(self.eta_shift),
         ]
         new = Signal(NeuronLayout(p))
-        is_pruned = Signal()
-        m.d.comb += is_pruned.eq(prune & (u_idx == self.pruned_idx))
-        with m.If(~is_pruned):
-            m.d.comb += [new.c[i].eq(cu.c_new[i]) for i in range(n)]
-            m.d.comb += [new.t.eq(tu.t_new), new.pr.eq(tu.pr_new), new.valid.eq(1)]
+        m.d.comb += [new.c[i].eq(cu.c_new[i]) for i in range(n)]
+        m.d.comb += [new.t.eq(tu.t_new), new.pr.eq(tu.pr_new), new.valid.eq(~zero)]
         with m.If(phase == Phase.UPDATE):
             with m.If(is_pruned):
                 m.d.sync += self.pruned.eq(1)
@@ -332,21 +367,17 @@ class NeuronUnit(wiring.Component):
                 m.d.comb += [append.eq(1), append_idx.eq(u_idx)]
 
         # ---------------------------------------------------------------- memory ports
-        created_word = Signal(NeuronLayout(p))
-        m.d.comb += [created_word.c[i].eq(s_c[i]) for i in range(n)]
-        m.d.comb += [created_word.t.eq(self.t_ini), created_word.pr.eq(PR_ONE),
-                     created_word.valid.eq(1)]
         free_lane_bits = free_idx[:lb] if lb else C(0, 1)
         for l in range(L):
             in_update_read = ((phase == Phase.DECIDE) | (phase == Phase.UPDATE)) & (item_lane == l)
             m.d.comb += self.rd_addr[l].eq(Mux(in_update_read, item_addr, scan_rd))
+            m.d.comb += self.wr_data[l].eq(new)
             with m.Switch(phase):
                 with m.Case(Phase.CLEAR):
-                    m.d.comb += [self.wr_addr[l].eq(k), self.wr_data[l].eq(0), self.wr_en[l].eq(1)]
+                    m.d.comb += [self.wr_addr[l].eq(k), self.wr_en[l].eq(1)]
                 with m.Case(Phase.DECIDE):
-                    m.d.comb += [self.wr_addr[l].eq(free_idx >> lb), self.wr_data[l].eq(created_word),
+                    m.d.comb += [self.wr_addr[l].eq(free_idx >> lb),
                                  self.wr_en[l].eq(create & (free_lane_bits == l))]
                 with m.Case(Phase.UPDATE):
-                    m.d.comb += [self.wr_addr[l].eq(u_addr), self.wr_data[l].eq(new),
-                                 self.wr_en[l].eq(u_lane == l)]
+                    m.d.comb += [self.wr_addr[l].eq(u_addr), self.wr_en[l].eq(u_lane == l)]
         return m

@@ -68,10 +68,8 @@ class Normaliser(wiring.Component):
             ]
             v = Signal(signed(len(self.product[i]) - NORM_FRAC), name=f"v{i}")
             m.d.comb += v.eq(self.product[i] >> NORM_FRAC)
-            with m.If(v < 0):
-                m.d.comb += self.s[i].eq(0)
-            with m.Elif(v > top):
-                m.d.comb += self.s[i].eq(top)
-            with m.Else():
-                m.d.comb += self.s[i].eq(v)
+            # Saturate: negative to 0, above the top code (a bit above W-1 set) to top.
+            neg = v[-1]
+            over = ~neg & v[self.width:].any()
+            m.d.comb += self.s[i].eq(Mux(neg, 0, Mux(over, top, v[:self.width])))
         return m

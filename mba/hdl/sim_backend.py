@@ -28,11 +28,19 @@ class AmaranthBus:
         Reset values of the learning registers.
     vcd : str, optional
         Write a VCD of the whole session to this path (closed by :meth:`close`).
+    dut : wiring.Component, optional
+        Simulate this component instead of an ``ArmDecoder(params)``: anything with an
+        AXI4-Lite ``s_axil`` port and a ``busy`` output (a
+        :class:`~.coprocessor.Coprocessor`, say); ``params`` is then only recorded.
     """
 
-    def __init__(self, params=None, *, learning=None, vcd=None):
+    def __init__(self, params=None, *, learning=None, vcd=None, dut=None):
         self.params = params or DecoderParams()
-        self.dut = ArmDecoder(self.params, learning=learning)
+        if dut is None:
+            dut = ArmDecoder(self.params, learning=learning)
+        elif learning is not None:
+            raise TypeError("learning applies to the default ArmDecoder only, not to a dut")
+        self.dut = dut
         top = Module()
         top.submodules.dut = self.dut
         top.domains.sync = self._sync = ClockDomain("sync")

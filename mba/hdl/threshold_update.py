@@ -14,23 +14,49 @@ from amaranth.lib.wiring import In, Out
 
 from ..decoder.params import PR_BITS
 
-__all__ = ["ThresholdUpdate", "decay"]
+__all__ = ["ThresholdUpdate", "decay", "shift_right"]
+
+
+def shift_right(m, value, shift, name):
+    """Add to ``m`` the arithmetic (signed) or logical shift of ``value`` right by the
+    unsigned ``shift``; return it, as wide as ``value``.
+
+    A logarithmic shifter with the widest stage first: the sign fill then reaches
+    the upper bits early and the later stages are narrower (fewer LUTs than the
+    order that yosys picks for ``>>``).
+    """
+    v = value
+    for i in reversed(range(len(shift))):
+        stage = Signal(value.shape(), name=f"{name}_sr{i}")
+        m.d.comb += stage.eq(Mux(shift[i], v >> (1 << i), v))
+        v = stage
+    return v
 
 
 def decay(m, x, floor_value, shift, name):
-    """Add to ``m`` the decay of unsigned ``x`` toward ``floor_value``; return x'."""
+    """Add to ``m`` the decay of unsigned ``x`` toward ``floor_value``; return x'.
+
+    x' = x - floor((x - floor_value) / 2**shift) lies between x and floor_value, so
+    it is computed modulo 2**w (w the wider of the two inputs).
+    """
     w = max(len(x), len(floor_value))
     diff = Signal(signed(w + 1), name=f"{name}_diff")
     out = Signal(unsigned(w), name=f"{name}_new")
     m.d.comb += [
         diff.eq(x - floor_value),
-        out.eq(x - (diff >> shift)),
+        out.eq(x - shift_right(m, diff, shift, name)[:w]),
     ]
     return out
 
 
 class ThresholdUpdate(wiring.Component):
-    """Combinational eq. (2) and the Pr decay of step 5 for one neuron.
+    """Combinational eq. (2) and the Pr decay of step 5 for one neuron (and eq. (3),
+    when the neuron unit presents T_ini as ``t``).
+
+    A *hold* input makes its output equal its input: the decay's floor is then the
+    input itself, so that x - floor((x - x) / 2**k) = x. The neuron unit uses this
+    (and zero or constant inputs) to produce the created and the zeroed memory words
+    through the same datapath, with no multiplexer after it.
 
     Parameters
     ----------
@@ -41,10 +67,12 @@ class ThresholdUpdate(wiring.Component):
     ----------
     t, t_min : In(unsigned(tw))
     gamma_shift : In(4)
+    t_hold : In(1)
+        ``t_new`` = ``t``.
     pr, pr_min : In(unsigned(16))
     eta_shift : In(4)
-    pr_decay : In(1)
-        Step 5 applies: several neurons are active.
+    pr_hold : In(1)
+        ``pr_new`` = ``pr`` (step 5 does not apply: fewer than two neurons active).
     t_new : Out(unsigned(tw))
     pr_new : Out(unsigned(16))
     """
@@ -57,20 +85,24 @@ class ThresholdUpdate(wiring.Component):
             "t": In(unsigned(tw)),
             "t_min": In(unsigned(tw)),
             "gamma_shift": In(4),
+            "t_hold": In(1),
             "pr": In(unsigned(PR_BITS)),
             "pr_min": In(unsigned(PR_BITS)),
             "eta_shift": In(4),
-            "pr_decay": In(1),
+            "pr_hold": In(1),
             "t_new": Out(unsigned(tw)),
             "pr_new": Out(unsigned(PR_BITS)),
         })
 
     def elaborate(self, platform):
         m = Module()
-        t_new = decay(m, self.t, self.t_min, self.gamma_shift, "t")
-        pr_new = decay(m, self.pr, self.pr_min, self.eta_shift, "pr")
+        t_floor = Signal.like(self.t_min)
+        pr_floor = Signal.like(self.pr_min)
         m.d.comb += [
-            self.t_new.eq(t_new),
-            self.pr_new.eq(Mux(self.pr_decay, pr_new, self.pr)),
+            t_floor.eq(Mux(self.t_hold, self.t, self.t_min)),
+            pr_floor.eq(Mux(self.pr_hold, self.pr, self.pr_min)),
         ]
+        t_new = decay(m, self.t, t_floor, self.gamma_shift, "t")
+        pr_new = decay(m, self.pr, pr_floor, self.eta_shift, "pr")
+        m.d.comb += [self.t_new.eq(t_new), self.pr_new.eq(pr_new)]
         return m

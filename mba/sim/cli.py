@@ -1,4 +1,4 @@
-"""Subcommands of the robot world: ``mba scenarios`` and ``mba world``."""
+"""Subcommands of the robot world: ``mba scenarios``, ``mba world`` and ``mba train``."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ _FORMATS = (".png", ".svg")
 
 
 def register(subparsers):
-    """Add ``scenarios`` and ``world`` to the ``mba`` command."""
+    """Add ``scenarios``, ``world`` and ``train`` to the ``mba`` command."""
     p = subparsers.add_parser(
         "scenarios", help="list the built-in scenarios",
         description="List the built-in scenarios, one per line: name and description.")
@@ -40,6 +40,36 @@ def register(subparsers):
     p.add_argument("--metrics", default=None, metavar="FILE.json",
                    help="with --drive: also write the run's metrics as JSON")
     p.set_defaults(func=cmd_world)
+
+    p = subparsers.add_parser(
+        "train", help="train the agent in a scenario and write a checkpoint",
+        description="Train the firmware's agent (the modules the scenario's task needs) for "
+                    "N episodes of a scenario on an in-process decoder backend, with a "
+                    "progress bar, and write a checkpoint: every decoder's neuron table, every "
+                    "critic and actor weight, the configuration and a format version. With "
+                    "--checkpoint, resume from one and go on learning.")
+    p.add_argument("--scenario", required=True, metavar="NAME|FILE",
+                   help="a built-in name (see 'mba scenarios') or a scenario .toml file")
+    p.add_argument("--episodes", required=True, type=int, metavar="N", help="episodes to run")
+    p.add_argument("--out", required=True, metavar="CKPT", help="checkpoint to write (.npz)")
+    p.add_argument("--seed", type=int, default=None, metavar="S",
+                   help="seed of the exploration noise and the worlds (default 0, or the "
+                        "checkpoint's)")
+    p.add_argument("--checkpoint", default=None, metavar="CKPT",
+                   help="resume from this checkpoint")
+    p.add_argument("--config", default=None, metavar="FILE.toml",
+                   help="learning parameters (default: built in, see configs/default.toml; or "
+                        "the checkpoint's)")
+    p.add_argument("--backend", choices=("model", "amaranth"), default="model",
+                   help="decoder backend (default model; amaranth is the RTL, ~100x slower)")
+    p.add_argument("--bump-mode", choices=("backward", "rewind", "none"), default=None,
+                   help="what a bump does (default: the scenario's)")
+    p.add_argument("--max-steps", type=int, default=None, metavar="N",
+                   help="cut each episode off after N control cycles (default: the scenario's)")
+    p.add_argument("--noise", type=float, default=None, metavar="CM",
+                   help="range-finder noise sigma in cm (default: the scenario's)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_train)
 
 
 def cmd_scenarios(args):
@@ -102,4 +132,39 @@ def cmd_world(args):
     if args.metrics:
         atomic_write_text(args.metrics, json.dumps(metrics.as_dict(), indent=2) + "\n")
         print(f"wrote {args.metrics}")
+    return 0
+
+
+def cmd_train(args):
+    """Train, print a summary, write the checkpoint."""
+    import sys
+
+    from .train import train
+
+    if args.episodes < 1:
+        raise MbaError(f"--episodes {args.episodes} is out of range; allowed: >= 1")
+    if args.max_steps is not None and args.max_steps < 1:
+        raise MbaError(f"--max-steps {args.max_steps} is out of range; allowed: >= 1")
+    if args.noise is not None and not args.noise >= 0:
+        raise MbaError(f"--noise {args.noise} is out of range; allowed: >= 0 (cm)")
+    if args.seed is not None and not 0 <= args.seed < 2 ** 63:
+        raise MbaError(f"--seed {args.seed} is out of range; allowed: 0 <= S < 2**63")
+    out = Path(args.out)
+    if out.is_dir():
+        raise MbaError(f"--out '{args.out}' is a directory; allowed: a checkpoint file name")
+    res = train(args.scenario, args.episodes, seed=args.seed, config=args.config,
+                checkpoint=args.checkpoint, backend=args.backend, bump_mode=args.bump_mode,
+                max_steps=args.max_steps, noise_sigma=args.noise,
+                progress=not args.quiet and sys.stderr.isatty(), out=out)
+    h = res.history
+    last = h[-min(len(h), 20):]
+    reached = sum(e["reached"] for e in last)
+    mean_steps = sum(e["steps"] for e in last) / len(last)
+    bumps = sum(e["bumps"] for e in last) / len(last)
+    neurons = " ".join(f"{k}={v}" for k, v in res.agent.neurons_used().items() if v)
+    print(f"trained {len(h)} episodes ({res.info['episodes']} in all) in {res.seconds:.1f} s, "
+          f"{res.steps} steps ({res.steps / max(res.seconds, 1e-9):.0f}/s); last {len(last)}: "
+          f"reached {reached}/{len(last)}, mean steps {mean_steps:.0f}, mean bumps {bumps:.2f}")
+    print(f"neurons in use: {neurons}")
+    print(f"wrote {out}")
     return 0
