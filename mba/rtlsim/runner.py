@@ -57,10 +57,14 @@ class Build:
 
 
 def build(params, sim="icarus", *, build_root=None, waves=False, verilog_fn=None,
-          toplevel=TOPLEVEL):
-    """Write the Verilog of ``params`` and build it for ``sim``; return a :class:`Build`."""
+          toplevel=TOPLEVEL, name=None):
+    """Write the Verilog of ``params`` and build it for ``sim``; return a :class:`Build`.
+
+    ``verilog_fn(path)`` writes other Verilog (a coprocessor) instead; ``name`` then
+    names its build directory.
+    """
     from ..hdl.verilog import write_verilog
-    build_dir = Path(build_root or DEFAULT_BUILD_ROOT) / sim / shape_id(params)
+    build_dir = Path(build_root or DEFAULT_BUILD_ROOT) / sim / (name or shape_id(params))
     build_dir.mkdir(parents=True, exist_ok=True)
     src = build_dir / f"{toplevel}.v"
     if verilog_fn is None:

@@ -102,14 +102,17 @@ class BlockingBus:
 
     def __init__(self, tb):
         self.tb = tb
+        self.accesses = 0
         self._read = resume(tb.read_resp)
         self._write = resume(tb.write_resp)
         self._wait = resume(tb.wait_idle)
 
     def read(self, addr):
+        self.accesses += 1
         return self._read(addr)
 
     def write(self, addr, data, strb=0xF):
+        self.accesses += 1
         return self._write(addr, data, strb)
 
     def wait_idle(self):
