@@ -27,8 +27,12 @@ iverilog:
 
 .PHONY: iverilog
 
+# The main job: train on the golden model when no checkpoint exists, then run safety
+# ensurance in the two-room workspace with the coprocessor RTL on Icarus, learning on.
+CKPT   ?= $(OUT)/two_rooms.npz
 run: install
-	$(BIN)/mba demo --out $(OUT)
+	test -f $(CKPT) || $(BIN)/mba train --scenario two_rooms --episodes 30 --seed 1 --out $(CKPT)
+	$(BIN)/mba run --scenario two_rooms --backend icarus --checkpoint $(CKPT) --out $(OUT)
 
 test: install
 	SIM=$(SIM) $(BIN)/python -m pytest -q -n 2

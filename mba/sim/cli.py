@@ -1,4 +1,5 @@
-"""Subcommands of the robot world: ``mba scenarios``, ``mba world`` and ``mba train``."""
+"""Subcommands of the robot world: ``mba scenarios``, ``mba world``, ``mba train`` and
+``mba run``."""
 
 from __future__ import annotations
 
@@ -40,6 +41,32 @@ def register(subparsers):
     p.add_argument("--metrics", default=None, metavar="FILE.json",
                    help="with --drive: also write the run's metrics as JSON")
     p.set_defaults(func=cmd_world)
+
+    p = subparsers.add_parser(
+        "run", help="one closed-loop run of the whole agent on a decoder backend",
+        description="Run the firmware's agent in a scenario with its decoders on a backend: "
+                    "the golden model, the RTL in Amaranth's simulator, or the coprocessor's "
+                    "Verilog under cocotb on Icarus or Verilator (the world and the firmware "
+                    "then run inside the simulation and reach the RTL only over the bus). "
+                    "Writes summary.json, trace.csv and trajectory.png into --out.")
+    p.add_argument("--scenario", required=True, metavar="NAME|FILE",
+                   help="a built-in name (see 'mba scenarios') or a scenario .toml file")
+    p.add_argument("--backend", default="model", metavar="NAME",
+                   help="model | amaranth | icarus | verilator (default model)")
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="world seed (default 0)")
+    p.add_argument("--checkpoint", default=None, metavar="CKPT",
+                   help="load this trained agent into the decoders first (over the bus)")
+    p.add_argument("--config", default=None, metavar="FILE.toml",
+                   help="agent configuration (default: the checkpoint's, else built-in)")
+    p.add_argument("--steps", type=int, default=None, metavar="N",
+                   help="cut the run off after N steps (default: the scenario's max_steps)")
+    p.add_argument("--no-learn", action="store_true", help="run the policy without learning")
+    p.add_argument("--waves", action="store_true", help="write waves into --out")
+    p.add_argument("--out", default="runs/run", metavar="DIR",
+                   help="output directory (default runs/run)")
+    p.add_argument("--build-dir", default=None, metavar="DIR",
+                   help="icarus/verilator: build the Verilog here (default: a temporary one)")
+    p.set_defaults(func=cmd_run)
 
     p = subparsers.add_parser(
         "train", help="train the agent in a scenario and write a checkpoint",
@@ -167,4 +194,27 @@ def cmd_train(args):
           f"reached {reached}/{len(last)}, mean steps {mean_steps:.0f}, mean bumps {bumps:.2f}")
     print(f"neurons in use: {neurons}")
     print(f"wrote {out}")
+    return 0
+
+
+
+def cmd_run(args):
+    from .run import run
+    s = run(args.scenario, args.backend, seed=args.seed, checkpoint=args.checkpoint,
+            config=args.config, steps=args.steps, learn=not args.no_learn, waves=args.waves,
+            out_dir=args.out, build_dir=args.build_dir)
+    rows = [("scenario", s["scenario"]), ("backend", s["backend"]), ("seed", s["seed"]),
+            ("reached goal", "yes" if s["reached_goal"] else "no"), ("steps", s["steps"]),
+            ("bumps", s["bumps"]), ("path length", f"{s['path_length_cm']:.0f} cm"),
+            ("min clearance", f"{s['min_clearance_cm']:.0f} cm"),
+            ("final goal distance", f"{s['final_goal_distance_cm']:.0f} cm"),
+            ("categories", " ".join(f"{k}={v}" for k, v in s["categories"].items())),
+            ("decoder trace", s["decoder_trace_sha256"][:16]),
+            ("speed", f"{s['steps_per_s']} steps/s ({s['wall_s']} s)")]
+    if "cycles_per_step" in s:
+        rows.append(("cycles per step", s["cycles_per_step"]))
+    width = max(len(k) for k, _ in rows)
+    for k, v in rows:
+        print(f"{k:<{width}}  {v}")
+    print(f"wrote {args.out}/summary.json, trace.csv, trajectory.png")
     return 0

@@ -1,0 +1,64 @@
+"""Closed-loop speed per backend: steps per second of the whole agent (five decoders)
+in the two-room workspace, with cycles per step and the simulator's raw cycle rate of
+the same coprocessor design beside them (the limit). Prints its figures;
+docs/results.md records them.
+
+    python bench/bench_cosim.py [--steps 300]
+"""
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from mba.hdl.verilog import write_coprocessor_verilog
+from mba.rtlsim import runner
+from mba.sim.loop import agent_shapes
+from mba.sim.run import agent_config, run
+from mba.sim.train import train
+
+HERE = Path(__file__).resolve().parent
+
+
+def raw_rate(sim, shapes, root):
+    built = runner.build(shapes[0], sim, build_root=root, toplevel="mba_coprocessor",
+                         name="rate", verilog_fn=lambda p: write_coprocessor_verilog(
+                             p, shapes, name="mba_coprocessor"))
+    out = Path(root) / f"rate-{sim}.json"
+    runner.run(built, "tb_cycle_rate", test_dir=HERE,
+               extra_env={"MBA_RATE_OUT": str(out), "MBA_DECODERS": str(len(shapes)),
+                          "COCOTB_LOG_LEVEL": "WARNING"})
+    return json.loads(out.read_text())
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--steps", type=int, default=300, help="steps per hardware run")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory(prefix="mba-bench-") as tmp:
+        ckpt = Path(tmp) / "two_rooms.npz"
+        t = time.perf_counter()
+        train("two_rooms", 30, seed=1, out=ckpt)
+        print(f"training: 30 episodes of two_rooms on the model in {time.perf_counter() - t:.1f} s")
+        shapes = agent_shapes(agent_config(ckpt))
+        plan = [("model", None), ("amaranth", 30), ("icarus", args.steps),
+                ("verilator", args.steps)]
+        print(f"{'backend':10s} {'steps':>6s} {'steps/s':>9s} {'cycles/step':>12s} "
+              f"{'bus/step':>9s} {'raw idle cyc/s':>15s} {'raw decoding cyc/s':>19s}")
+        for backend, steps in plan:
+            s = run("two_rooms", backend, seed=1, checkpoint=ckpt, steps=steps,
+                    out_dir=Path(tmp) / backend, progress=False, build_dir=Path(tmp) / "b")
+            rate = raw_rate(backend, shapes, Path(tmp) / "r") \
+                if backend in ("icarus", "verilator") else {}
+            print(f"{backend:10s} {s['steps']:>6d} {s['steps_per_s']:>9.1f} "
+                  f"{s.get('cycles_per_step', float('nan')):>12.1f} "
+                  f"{s['bus_accesses_per_step']:>9.1f} "
+                  f"{rate.get('idle_cycles_per_s', float('nan')):>15,.0f} "
+                  f"{rate.get('decoding_cycles_per_s', float('nan')):>19,.0f}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,36 @@
+"""cocotb module for bench/bench_cosim.py: the raw clock-cycle rate of a design.
+
+Two figures: idle cycles per second (the clock alone), and cycles per second while
+every decoder of the coprocessor decodes back to back (started together through the
+global START register).
+"""
+
+import json
+import os
+import time
+
+import cocotb
+from cocotb.triggers import ClockCycles, FallingEdge
+
+from mba.rtlsim.testbench import DecoderTestbench
+
+
+@cocotb.test()
+async def cycle_rate(dut):
+    tb = DecoderTestbench(dut)
+    await tb.start()
+    n = 20000
+    t = time.perf_counter()
+    await ClockCycles(dut.clk, n)
+    idle = n / (time.perf_counter() - t)
+    k = int(os.environ.get("MBA_DECODERS", "5"))
+    # every decoder: a first input creates neuron 0; later inputs update it
+    busy_cycles, t = 0, time.perf_counter()
+    for step in range(60):
+        assert await tb.write_resp(0xF008, (1 << k) - 1) == 0
+        c0 = cocotb.utils.get_sim_time("ns")
+        await FallingEdge(dut.busy)
+        busy_cycles += (cocotb.utils.get_sim_time("ns") - c0) / 10
+    busy = busy_cycles / (time.perf_counter() - t)
+    with open(os.environ["MBA_RATE_OUT"], "w") as f:
+        json.dump({"idle_cycles_per_s": idle, "decoding_cycles_per_s": busy}, f)
