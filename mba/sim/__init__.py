@@ -14,8 +14,9 @@ Importing this package registers the gymnasium environment ``mba/RobotWorld-v0``
 works after ``import mba.sim``; ``gymnasium.make("mba.sim:mba/RobotWorld-v0")`` imports
 it by itself.
 
-This package does not import :mod:`mba.firmware`, :mod:`mba.hdl` or
-:mod:`mba.decoder`.
+The world itself imports nothing of :mod:`mba.firmware`, :mod:`mba.hdl` or
+:mod:`mba.decoder`; :mod:`mba.sim.loop`, :mod:`mba.sim.train` and :mod:`mba.sim.run`
+join the world, the firmware and a decoder backend (import them explicitly).
 """
 
 from .metrics import RunMetrics
