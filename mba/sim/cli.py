@@ -23,19 +23,13 @@ def register(subparsers):
         description="Draw a scenario like the paper's Fig. 8, as PNG or SVG (by the file "
                     "name). With --drive, run the hand-coded reference policy in it first "
                     "and draw its track; print the run's metrics.")
-    p.add_argument("--scenario", required=True, metavar="NAME|FILE",
-                   help="a built-in name (see 'mba scenarios') or a scenario .toml file")
+    _scenario_option(p)
     p.add_argument("--out", required=True, metavar="FILE.png|FILE.svg",
                    help="picture to write (format from the suffix)")
     p.add_argument("--drive", action="store_true",
                    help="run the reference policy for the scenario's task and draw the track")
     p.add_argument("--seed", type=int, default=0, help="world seed for --drive (default 0)")
-    p.add_argument("--bump-mode", choices=("backward", "rewind", "none"), default=None,
-                   help="what a bump does (default: the scenario's)")
-    p.add_argument("--max-steps", type=int, default=None, metavar="N",
-                   help="cut the run off after N control cycles (default: the scenario's)")
-    p.add_argument("--noise", type=float, default=None, metavar="CM",
-                   help="range-finder noise sigma in cm (default: the scenario's)")
+    _world_options(p, "the run")
     p.add_argument("--gif", default=None, metavar="FILE.gif",
                    help="with --drive: also write an animation of the run")
     p.add_argument("--metrics", default=None, metavar="FILE.json",
@@ -49,8 +43,7 @@ def register(subparsers):
                     "Verilog under cocotb on Icarus or Verilator (the world and the firmware "
                     "then run inside the simulation and reach the RTL only over the bus). "
                     "Writes summary.json, trace.csv and trajectory.png into --out.")
-    p.add_argument("--scenario", required=True, metavar="NAME|FILE",
-                   help="a built-in name (see 'mba scenarios') or a scenario .toml file")
+    _scenario_option(p)
     p.add_argument("--backend", default="model", metavar="NAME",
                    help="model | amaranth | icarus | verilator (default model)")
     p.add_argument("--seed", type=int, default=0, metavar="S", help="world seed (default 0)")
@@ -75,8 +68,7 @@ def register(subparsers):
                     "progress bar, and write a checkpoint: every decoder's neuron table, every "
                     "critic and actor weight, the configuration and a format version. With "
                     "--checkpoint, resume from one and go on learning.")
-    p.add_argument("--scenario", required=True, metavar="NAME|FILE",
-                   help="a built-in name (see 'mba scenarios') or a scenario .toml file")
+    _scenario_option(p)
     p.add_argument("--episodes", required=True, type=int, metavar="N", help="episodes to run")
     p.add_argument("--out", required=True, metavar="CKPT", help="checkpoint to write (.npz)")
     p.add_argument("--seed", type=int, default=None, metavar="S",
@@ -89,14 +81,24 @@ def register(subparsers):
                         "the checkpoint's)")
     p.add_argument("--backend", choices=("model", "amaranth"), default="model",
                    help="decoder backend (default model; amaranth is the RTL, ~100x slower)")
+    _world_options(p, "each episode")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_train)
+
+
+def _scenario_option(p):
+    p.add_argument("--scenario", required=True, metavar="NAME|FILE",
+                   help="a built-in name (see 'mba scenarios') or a scenario .toml file")
+
+
+def _world_options(p, what):
+    """Overrides of the scenario's world settings, shared by world and train."""
     p.add_argument("--bump-mode", choices=("backward", "rewind", "none"), default=None,
                    help="what a bump does (default: the scenario's)")
     p.add_argument("--max-steps", type=int, default=None, metavar="N",
-                   help="cut each episode off after N control cycles (default: the scenario's)")
+                   help=f"cut {what} off after N control cycles (default: the scenario's)")
     p.add_argument("--noise", type=float, default=None, metavar="CM",
                    help="range-finder noise sigma in cm (default: the scenario's)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=cmd_train)
 
 
 def cmd_scenarios(args):
