@@ -47,7 +47,8 @@ def run_job(sim, scenario, *, seed, checkpoint, config, steps, learn, waves, out
                                                                             name=TOPLEVEL))
         try:
             runner.run(built, "mba.rtlsim.closed_loop", test_dir=Path(__file__).parent,
-                       extra_env={JOB_ENV: str(job), "COCOTB_LOG_LEVEL": "WARNING"},
+                       extra_env={JOB_ENV: str(job), "COCOTB_LOG_LEVEL": "WARNING",
+                                  "GPI_LOG_LEVEL": "WARNING"},
                        waves=waves)
         except SystemExit:
             raise MbaError(f"the {sim} co-simulation failed; its log is above") from None

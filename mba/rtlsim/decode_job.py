@@ -28,7 +28,8 @@ def run_job(sim, params, learning, rows, ranges, *, waves=None, build_dir=None):
         built = runner.build(params, sim, build_root=root, waves=bool(waves))
         try:
             runner.run(built, "mba.rtlsim.decode_job", test_dir=Path(__file__).parent,
-                       extra_env={JOB_ENV: str(job), "COCOTB_LOG_LEVEL": "WARNING"},
+                       extra_env={JOB_ENV: str(job), "COCOTB_LOG_LEVEL": "WARNING",
+                                  "GPI_LOG_LEVEL": "WARNING"},
                        waves=bool(waves))
         except SystemExit:
             raise MbaError(f"the {sim} simulation failed; its log is above") from None
