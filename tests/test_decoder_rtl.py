@@ -121,3 +121,18 @@ def test_writes_while_busy_are_refused():
     rtl.wait_idle()
     assert rtl.read(rm.addr("T_MIN"))[0] == t_min
     assert rtl.read(rm.addr("STATUS"))[0] & 2       # DONE
+
+
+def test_bus_transaction_cycles():
+    """docs/arm-decoder.md section 9: 4 cycles a transaction, 5 with a shadow load."""
+    params = SHAPES["N16-n2-W8-L1"]
+    rtl = AmaranthBus(params)
+    rm = register_map(params)
+    for op, cycles in [(lambda: rtl.read(rm.addr("STATUS")), 4),
+                       (lambda: rtl.write(rm.addr("T_MIN"), 5), 4),
+                       (lambda: rtl.write(rm.addr("TABLE_INDEX"), 3), 5),
+                       (lambda: rtl.write(rm.addr("TABLE_CTRL"), 1), 4),
+                       (lambda: rtl.write(rm.addr("TABLE_CTRL"), 2), 5)]:
+        before = rtl.cycles
+        op()
+        assert rtl.cycles - before == cycles
