@@ -27,12 +27,6 @@ STEPS = int(os.environ.get("MBA_RANDOM_STEPS", "300"))
 log = logging.getLogger("cocotb.tb_decoder")
 
 
-async def lockstep(dut, learning=None):
-    tb = DecoderTestbench(dut)
-    await tb.start()
-    return tb, (lambda: _make(tb, learning))
-
-
 def _make(tb, learning=None):
     ls = Lockstep.with_model(PARAMS, {"rtl": BlockingBus(tb)}, learning=learning)
     ls.configure(learning or LearningParams())

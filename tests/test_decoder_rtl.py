@@ -6,12 +6,12 @@ import random
 
 import pytest
 
-from mba.decoder.model import ArmDecoderModel, OKAY, SLVERR, decode_cycles
-from mba.decoder.params import PR_ONE, DecoderParams, LearningParams
+from mba.decoder.model import ArmDecoderModel, OKAY, SLVERR
+from mba.decoder.params import DecoderParams, LearningParams
 from mba.decoder.regmap import OFF_ACTIVE, register_map
-from mba.firmware.driver import ArmDecoderDriver, Neuron
+from mba.firmware.driver import ArmDecoderDriver
 from mba.hdl.sim_backend import AmaranthBus
-from mba.decoder_cases import DIRECTED, cluster_stream, random_stream, top
+from mba.decoder_cases import DIRECTED, cluster_stream, random_stream
 from mba.lockstep import Lockstep
 
 SHAPES = {

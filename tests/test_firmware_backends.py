@@ -3,7 +3,6 @@ give the same closed-loop trace, step for step; one bus with several decoder win
 (a coprocessor) works like one bus per decoder; same seed, same trace."""
 
 import numpy as np
-import pytest
 
 from mba.decoder.model import ArmDecoderModel
 from mba.decoder.regmap import WINDOW_BYTES

@@ -4,11 +4,10 @@ mixers, the five modules' tables, and new modules added by declaration only."""
 import numpy as np
 import pytest
 
-from mba.decoder.model import ArmDecoderModel, DecodeResult
+from mba.decoder.model import DecodeResult
 from mba.errors import MbaError
-from mba.firmware import (CRUISE, GOAL_SEEKING, MBA, OBSTACLE_AVOIDING, SAFETY_ENSURANCE,
-                          VACANCY_PURSUING, Agent, AgentConfig, Composition, Primitive,
-                          Sensation)
+from mba.firmware import (CRUISE, GOAL_SEEKING, MBA, SAFETY_ENSURANCE, AgentConfig,
+                          Composition, Primitive, Sensation)
 from mba.firmware.modules import oa_expected, sb_expected, vp_expected, cruise_expected
 from mba.firmware.template import PrimitiveTemplate, mix_pair, step_reward, unit_step
 from mba.sim import World, make_scenario

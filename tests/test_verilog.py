@@ -2,7 +2,6 @@
 Virtex-II cells with the neuron memory in RAMB16; the CLI's errors; the docs' map."""
 
 import re
-import shutil
 import subprocess
 from pathlib import Path
 

@@ -18,9 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .lfsr import LFSR_RESET, lfsr_next, lfsr_seed
-from .params import (INDEX_NONE, NORM_FRAC, PR_BITS, PR_ONE, RAW_BITS, SCALE_BITS,
-                     DecoderParams, LearningParams)
+from .lfsr import lfsr_next, lfsr_seed
+from .params import INDEX_NONE, NORM_FRAC, PR_ONE, RAW_BITS, DecoderParams, LearningParams
 from .regmap import ID_VALUE, register_map
 
 __all__ = ["ArmDecoderModel", "DecodeResult", "OKAY", "SLVERR", "decode_cycles",

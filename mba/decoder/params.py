@@ -10,7 +10,7 @@ unsigned or signed integer, and "normalised units" means the integer divided by
 [0, n)).
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from ..errors import MbaError
 

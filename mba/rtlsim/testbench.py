@@ -10,12 +10,10 @@ register accesses resumes a coroutine on the simulator side
 import logging
 import warnings
 
-import cocotb
 from cocotb.clock import Clock
 from cocotb.task import bridge, resume
 from cocotb.triggers import FallingEdge, RisingEdge, Timer
 from cocotbext.axi import AxiLiteBus, AxiLiteMaster
-from cocotbext.axi.constants import AxiResp
 
 # cocotbext-axi 0.1.28 still calls setimmediatevalue, deprecated in cocotb 2.
 warnings.filterwarnings("ignore", category=DeprecationWarning, module=r"cocotbext\.axi")
