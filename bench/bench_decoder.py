@@ -16,16 +16,26 @@ from mba.firmware.driver import ArmDecoderDriver, Neuron
 from mba.hdl.sim_backend import AmaranthBus
 
 
-def latency(neurons, lanes):
-    """Cycles of a decode that creates, one that updates 1 and one that updates 2."""
+def latency(neurons, lanes, full=True):
+    """Cycles of a decode that creates, one that updates 1 and one that updates 2,
+    with the memory's last neuron in use (H = N: a full scan) or not (H = 3 at the end)."""
     p = DecoderParams(neurons=neurons, lanes=lanes)
     drv = ArmDecoderDriver(AmaranthBus(p), p)
     drv.configure(LearningParams(t_ini=0.3))
     out = []
+    highs = []
+    if full:                                              # in use, never active (T = 0)
+        table = drv.read_table()
+        table[-1] = Neuron(True, 0, 0xFFFF, [0, 0])
+        drv.write_table(table)
+    top = neurons if full else 0
+    highs.append(top)
     drv.decode([10, 10])                                  # creates neuron 0
+    highs.append(max(top, 1))
     out.append(drv.read("CYCLES"))
     drv.decode([11, 10])                                  # inside neuron 0
     out.append(drv.read("CYCLES"))
+    highs.append(max(top, 3))
     table = drv.read_table()
     mid = 128 << p.centre_frac
     table[1] = Neuron(True, 1 << p.cw, 0xFFFF, [mid, mid])
@@ -33,7 +43,7 @@ def latency(neurons, lanes):
     drv.write_table(table)
     drv.decode([128, 128])                                # inside neurons 1 and 2
     out.append(drv.read("CYCLES"))
-    formula = [decode_cycles(p, u) for u in (0, 1, 2)]
+    formula = [decode_cycles(p, u, h) for u, h in zip((0, 1, 2), highs)]
     return out, formula
 
 
@@ -59,14 +69,19 @@ def main():
     ap.add_argument("--quick", action="store_true", help="N in {32, 128} only")
     args = ap.parse_args()
     ns = (32, 128) if args.quick else (32, 128, 512)
-    print("decode latency, cycles (RTL measured / formula N/L + 3 + u), u = neurons updated")
-    print(f"{'N':>5} {'L':>3} {'create u=0':>14} {'u=1':>12} {'u=2':>12}  goal u=1 (N/L+8+1)")
+    print("decode latency, cycles (RTL measured / formula ceil(H/L) + 3 + u), u = neurons updated")
+    print("full scan: neuron N-1 in use (H = N); sparse: neurons 0..2 only (H = 0, 1, 3)")
+    print(f"{'N':>5} {'L':>3} {'create u=0':>14} {'u=1':>12} {'u=2':>12}  goal u=1 (N/L+8+1)"
+          f"  {'sparse u=0':>10} {'u=1':>5} {'u=2':>5}")
     for n in ns:
         for lanes in (1, 2, 4, 8):
             got, formula = latency(n, lanes)
             assert got == formula, (n, lanes, got, formula)
+            sgot, sformula = latency(n, lanes, full=False)
+            assert sgot == sformula, (n, lanes, sgot, sformula)
             cells = [f"{g}/{f}" for g, f in zip(got, formula)]
-            print(f"{n:>5} {lanes:>3} {cells[0]:>14} {cells[1]:>12} {cells[2]:>12}  {n // lanes + 9}")
+            print(f"{n:>5} {lanes:>3} {cells[0]:>14} {cells[1]:>12} {cells[2]:>12}  {n // lanes + 9:>18}"
+                  f"  {sgot[0]:>10} {sgot[1]:>5} {sgot[2]:>5}")
     print()
     print("golden model, online decodes per second (one core), n = 2")
     for n in (32, 128, 512):

@@ -1,6 +1,6 @@
 """cocotb tests of the generated ARM decoder Verilog, under Icarus or Verilator.
 
-The firmware's own driver runs in a bridge thread against the RTL through
+The firmware's own driver runs in a greenlet against the RTL through
 cocotbext-axi's AXI4-Lite manager, in lockstep with the golden model as scoreboard
 (:class:`mba.lockstep.Lockstep`). Run from pytest: ``cocotb_tests/test_cocotb.py``.
 """
@@ -17,10 +17,10 @@ from mba.decoder.model import ArmDecoderModel, OKAY, SLVERR
 from mba.decoder.params import LearningParams
 from mba.decoder.regmap import OFF_ACTIVE, register_map
 from mba.decoder_cases import DIRECTED, cluster_stream, random_stream
-from mba.firmware.driver import ArmDecoderDriver
+from mba.firmware.driver import ArmDecoderDriver, Neuron
 from mba.lockstep import EVENTS, Lockstep
 from mba.rtlsim.runner import params_from_env
-from mba.rtlsim.testbench import BlockingBus, DecoderTestbench, bridge
+from mba.rtlsim.testbench import BlockingBus, DecoderTestbench, run_sync
 
 PARAMS = params_from_env()
 STEPS = int(os.environ.get("MBA_RANDOM_STEPS", "300"))
@@ -51,7 +51,7 @@ async def test_directed_cases(dut):
             case(ls)
             return ls
 
-        ls = await bridge(run)()
+        ls = await run_sync(run)
         report(name, ls)
 
 
@@ -70,7 +70,7 @@ async def test_random_streams(dut):
             random_stream(ls, random.Random(seed * 31 + k), STEPS)
             return ls
 
-        ls = await bridge(run)()
+        ls = await run_sync(run)
         report(f"random stream {k} (seed {seed})", ls)
         for e, v in ls.events.items():
             total[e] += v
@@ -96,7 +96,7 @@ async def test_idle_and_backpressure(dut):
         random_stream(ls, random.Random(5), max(40, STEPS // 4))
         return ls
 
-    report("back-pressure", await bridge(run)())
+    report("back-pressure", await run_sync(run))
 
 
 @cocotb.test()
@@ -124,7 +124,7 @@ async def test_unmapped_and_readonly_accesses(dut):
         assert (ls.registers(), ls.table()) == before
         return ls
 
-    await bridge(run)()
+    await run_sync(run)
 
 
 @cocotb.test()
@@ -139,8 +139,12 @@ async def test_reset_during_a_decode(dut):
         d.configure(LearningParams(t_ini=0.3))
         for x in cluster_stream(PARAMS, random.Random(8), 20):
             d.decode(x)
+        # The last neuron in use (T = 0: never active), so that a decode scans it all.
+        table = d.read_table()
+        table[-1] = Neuron(True, 0, 1, [0] * PARAMS.dims)
+        d.write_table(table)
 
-    await bridge(train)()
+    await run_sync(train)
     # Start a decode by hand and reset it half way.
     assert await tb.write_resp(rm.addr("CTRL"), 1) == OKAY
     assert dut.busy.value == 1
@@ -160,7 +164,7 @@ async def test_reset_during_a_decode(dut):
         ls.table()
         return ls
 
-    report("after reset", await bridge(check)())
+    report("after reset", await run_sync(check))
 
 
 @cocotb.test()

@@ -56,7 +56,7 @@ def first_input(ls):
     x = [top(p) // 3] * p.dims
     r, cycles = ls.decode(x)
     assert r.created == 0 and r.active == (0,) and r.pruned is None and not r.full
-    assert cycles == p.neurons // p.lanes + 3 == decode_cycles(p, 0)
+    assert cycles == 3 == decode_cycles(p, 0, 0)           # H = 0: nothing to scan
     t_ini = LearningParams().registers(p)["T_INI"]
     assert ls.table()[0] == Neuron(True, t_ini, PR_ONE, [x[0] << p.centre_frac] * p.dims)
 
@@ -69,7 +69,7 @@ def inside_one_region(ls):
     b = [a[0] + 1] + a[1:]
     r, cycles = ls.decode(b)
     assert r.active == (0,) and r.created is None
-    assert cycles == decode_cycles(p, 1)
+    assert cycles == decode_cycles(p, 1, 1) == 1 + 3 + 1     # H = 1: one word per bank
     regs = LearningParams().registers(p)
     t = regs["T_INI"]
     c0 = a[0] << fc
@@ -142,6 +142,34 @@ def memory_full(ls):
     assert ls.read("STATUS")[0] & 0x10
 
 
+def high_water_mark(ls):
+    """The scan reads ceil(H/L) words per bank: H rises with a created neuron and a
+    valid word stored over the bus, a pruned or invalid word leaves it, CLEAR resets it."""
+    p = ls.params
+    L = p.lanes
+    rows = lambda h: -(-h // L)                                # noqa: E731
+    far = [0] * p.dims
+    near = [top(p)] * p.dims
+    r, cycles = ls.decode(far)
+    assert r.created == 0 and cycles == 3
+    r, cycles = ls.decode(near)
+    assert r.created == 1 and cycles == rows(1) + 3
+    table = empty_table(p)
+    j = min(p.neurons - 1, 2 * L + 1)
+    mid = (top(p) // 2) << p.centre_frac
+    table[j] = Neuron(True, 1, PR_ONE, [mid] * p.dims)         # far from both inputs
+    table[p.neurons - 1] = Neuron(False, 5, 7, [mid] * p.dims)  # stored, but not in use
+    ls.clear()
+    ls.write_table(table)
+    r, cycles = ls.decode(far)                                 # neuron 0 is the lowest hole
+    assert r.created == 0 and cycles == rows(j + 1) + 3
+    r, cycles = ls.decode(far)
+    assert r.active == (0,) and cycles == rows(j + 1) + 3 + 1
+    ls.clear()
+    r, cycles = ls.decode(far)
+    assert r.created == 0 and cycles == 3
+
+
 def clear_empties_the_table(ls):
     p = ls.params
     for x in cluster_stream(p, random.Random(4), 15):
@@ -177,6 +205,7 @@ DIRECTED = {
     "overlapping_regions_prune": overlapping_regions_prune,
     "several_active_below_prune_at": several_active_below_prune_at,
     "memory_full": memory_full,
+    "high_water_mark": high_water_mark,
     "clear_empties_the_table": clear_empties_the_table,
     "table_load_then_decode": table_load_then_decode,
 }

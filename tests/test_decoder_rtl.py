@@ -115,6 +115,10 @@ def test_writes_while_busy_are_refused():
     rtl = AmaranthBus(params)
     rm = register_map(params)
     t_min = rtl.read(rm.addr("T_MIN"))[0]
+    # A neuron in use at the top of the memory: the decode scans every word.
+    assert rtl.write(rm.addr("TABLE_INDEX"), params.neurons - 1) == OKAY
+    assert rtl.write(rm.addr("TABLE_VALID"), 1) == OKAY
+    assert rtl.write(rm.addr("TABLE_CTRL"), 1) == OKAY
     assert rtl.write(rm.addr("CTRL"), 1) == OKAY
     assert rtl.read(rm.addr("STATUS"))[0] & 1       # BUSY
     assert rtl.write(rm.addr("T_MIN"), 7) == SLVERR

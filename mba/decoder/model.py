@@ -58,13 +58,21 @@ class DecodeResult:
     cycles: int
 
 
-def decode_cycles(params, updated):
-    """Cycles of one decode: N/L + 3, plus one per neuron that eq. (1) updates.
+def scan_rows(params, high):
+    """Words per bank that a decode scans: R = ceil(H/L) for the high-water mark H."""
+    return -(-high // params.lanes)
+
+
+def decode_cycles(params, updated, high=None):
+    """Cycles of one decode: R + 3, plus one per neuron that eq. (1) updates.
 
     ``updated`` is the number of active neurons before pruning (1 when the memory
-    was full and the nearest neuron took S, 0 when a neuron was created).
+    was full and the nearest neuron took S, 0 when a neuron was created); ``high`` is
+    the high-water mark H when the decode starts (default N: a full scan), and
+    R = ceil(H/L) the words per bank that the scan reads.
     """
-    return params.depth + 3 + updated
+    rows = params.depth if high is None else scan_rows(params, high)
+    return rows + 3 + updated
 
 
 def clear_cycles(params):
@@ -111,7 +119,7 @@ class ArmDecoderModel:
         self.pr = np.zeros(p.neurons, dtype=np.int64)
         self.valid = np.zeros(p.neurons, dtype=bool)
         self._used = 0
-        self._top = 0                    # every neuron >= _top is unused and zero
+        self._top = 0                    # H: every neuron >= _top is unused
         regs = self._learning.registers(p)
         self.t_ini = regs["T_INI"]
         self.t_min = regs["T_MIN"]
@@ -163,7 +171,7 @@ class ArmDecoderModel:
         for i in range(p.dims):
             self.c[i, j] = c[i] & ((1 << p.cw) - 1)
         self._used += int(bool(valid)) - int(was)
-        if (valid or t or pr or any(c)) and j >= self._top:
+        if valid and j >= self._top:
             self._top = j + 1
 
     def _load(self, j):
@@ -253,7 +261,7 @@ class ArmDecoderModel:
             updated = n_act
         self.decodes = (self.decodes + 1) & 0xFFFFFFFF
         self.last = DecodeResult(result_active, created, pruned, full, used,
-                                 decode_cycles(p, updated))
+                                 decode_cycles(p, updated, top))
         self.done = True
         return self.last
 

@@ -8,13 +8,15 @@ phase    cycles         work
 CLEAR    N/L            zero every neuron (after reset, and on CTRL.CLEAR)
 IDLE     -              bus access to the table and registers
 NORM     1              normalise S; read word 0 of every bank
-SCAN     N/L + 1        k = 1..N/L+1: read word k, distance of word k-1,
-                        track word k-2
+SCAN     R + 1          k = 1..R+1: read word k, distance of word k-1,
+                        track word k-2 (R = ``rows``: the words per bank that
+                        can hold a neuron in use, ceil(H/L))
 DECIDE   1              create, or choose what to update and whether to prune
 UPDATE   u              k = 0..u-1: write back updated neuron k, read k+1
 ======== ============== =====================================================
 
-A decode takes N/L + 3 + u cycles, u = neurons updated (0 when one is created).
+A decode takes R + 3 + u cycles, u = neurons updated (0 when one is created): the scan
+stops at the high-water mark H (``docs/arm-decoder.md``, "Timing").
 """
 
 import enum
@@ -49,6 +51,10 @@ class ControlUnit(wiring.Component):
     ----------
     start, clear : In(1)
         Begin a decode or a clear (sampled in IDLE; CLEAR wins).
+    rows : In(range(depth + 1))
+        Words per bank that SCAN reads, ceil(H/L) (held by the neuron unit).
+    scan_end : Out(1)
+        The last SCAN cycle (k = R + 1): no word left to read.
     create : In(1)
         In DECIDE: the decode creates a neuron and ends.
     updates : In(index_bits + 1)
@@ -69,16 +75,18 @@ class ControlUnit(wiring.Component):
             raise TypeError(f"depth must be an integer >= 2, not {depth!r}")
         self.depth = depth
         self.kw = max((depth + 1).bit_length(), index_bits + 1)
-        # The longest decode: NORM, SCAN (depth + 1), DECIDE and one UPDATE cycle per
+        # The longest decode (R = depth): NORM, SCAN (depth + 1), DECIDE and one UPDATE cycle per
         # neuron (at most depth * lanes < 2 ** index_bits + 1 of them).
         self.cycle_bits = (depth + 3 + (1 << index_bits)).bit_length()
         super().__init__({
             "start": In(1),
             "clear": In(1),
+            "rows": In(range(depth + 1)),
             "create": In(1),
             "updates": In(index_bits + 1),
             "phase": Out(3, init=Phase.CLEAR),
             "k": Out(self.kw),
+            "scan_end": Out(1),
             "busy": Out(1),
             "finish": Out(1),
             "cycles": Out(self.cycle_bits),
@@ -97,6 +105,9 @@ class ControlUnit(wiring.Component):
         with m.If((phase != Phase.IDLE) & (phase != Phase.CLEAR)):
             m.d.sync += count.eq(count + 1)
 
+        # k == R + 1 in SCAN, from a compare registered one cycle ahead (k = 0 in NORM).
+        m.d.sync += self.scan_end.eq(k == self.rows)
+
         with m.Switch(phase):
             with m.Case(Phase.CLEAR):
                 m.d.sync += k.eq(k_inc)
@@ -111,7 +122,7 @@ class ControlUnit(wiring.Component):
                 m.d.sync += [phase.eq(Phase.SCAN), k.eq(1)]
             with m.Case(Phase.SCAN):
                 m.d.sync += k.eq(k_inc)
-                with m.If(k == D + 1):
+                with m.If(self.scan_end):
                     m.d.sync += [phase.eq(Phase.DECIDE), k.eq(0)]
             with m.Case(Phase.DECIDE):
                 with m.If(self.create):

@@ -150,8 +150,8 @@ class DecoderCore(wiring.Component):
         # -------------------------------------------------------- datapath wiring
         phase = ctl.phase
         m.d.comb += [
-            nu.phase.eq(phase), nu.k.eq(ctl.k),
-            ctl.create.eq(nu.create), ctl.updates.eq(nu.updates),
+            nu.phase.eq(phase), nu.k.eq(ctl.k), nu.scan_end.eq(ctl.scan_end),
+            ctl.create.eq(nu.create), ctl.updates.eq(nu.updates), ctl.rows.eq(nu.rows),
             nu.t_ini.eq(t_ini), nu.t_min.eq(t_min), nu.pr_min.eq(pr_min),
             nu.alpha_shift.eq(alpha_shift), nu.gamma_shift.eq(gamma_shift),
             nu.eta_shift.eq(eta_shift), nu.prune_at.eq(prune_at),
@@ -194,6 +194,7 @@ class DecoderCore(wiring.Component):
         with m.If(table_wr):
             m.d.sync += commit_idx.eq(table_index)
         commit_bank = commit_idx[:lb] if lb else C(0, 1)
+        m.d.comb += [nu.table_commit.eq(commit & shadow.valid), nu.table_row.eq(commit_idx >> lb)]
         for l in range(L):
             with m.If(ctl.busy):
                 m.d.comb += [mem.rd_addr[l].eq(nu.rd_addr[l]), mem.wr_addr[l].eq(nu.wr_addr[l])]

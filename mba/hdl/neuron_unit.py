@@ -1,9 +1,11 @@
 """Neuron unit (Fig. 4): the lanes that scan the memory, the trackers, and the update
 pass that applies eqs. (1), (2) and step 5 to the active neurons.
 
-SCAN is a three-stage pipeline across the ``L`` banks (read, distance, track); the
-trackers keep per-bank lists of the active neurons, the lowest unused index, the
-nearest neuron and the pruning candidate. UPDATE walks the lists bank by bank, one
+SCAN is a three-stage pipeline across the ``L`` banks (read, distance, track) over
+the first R words of each bank, R = ceil(H/L) for the high-water mark H (every neuron
+from H on is unused, so the scan stops there); the trackers keep per-bank lists of the
+active neurons, the lowest unused index (neuron H when the scanned words have no hole),
+the nearest neuron and the pruning candidate. UPDATE walks the lists bank by bank, one
 neuron per cycle: read in one cycle, write back in the next.
 """
 
@@ -86,6 +88,12 @@ class NeuronUnit(wiring.Component):
             # from the control unit
             "phase": In(3),
             "k": In(kw),
+            "scan_end": In(1),
+            # to the control unit: words per bank that SCAN reads, ceil(H/L)
+            "rows": Out(range(p.depth + 1)),
+            # the bus stored a word of VALID = 1 at word table_row of a bank
+            "table_commit": In(1),
+            "table_row": In(aw),
             # inputs and learning registers
             "s": In(unsigned(p.width)).array(p.dims),
             "t_ini": In(unsigned(p.tw)),
@@ -151,7 +159,8 @@ class NeuronUnit(wiring.Component):
         scan_rd = Signal(aw)
         m.d.comb += scan_rd.eq(Mux(phase == Phase.NORM, 0, k))
         s1_en = Signal()
-        m.d.comb += s1_en.eq((phase == Phase.SCAN) & (k <= D))
+        rows = self.rows
+        m.d.comb += s1_en.eq((phase == Phase.SCAN) & ~self.scan_end)
         s2_en = Signal()
         s2_addr = Signal(aw)
         s2_act = [Signal(name=f"s2_act{l}") for l in range(L)]
@@ -187,8 +196,12 @@ class NeuronUnit(wiring.Component):
             lists.append((lst.write_port(), lst.read_port(domain="comb")))
             m.d.comb += [lists[l][0].addr.eq(list_addr[l]), lists[l][1].addr.eq(list_addr[l])]
         used = Signal(ib + 1)
+        # free_*: the neuron a create takes, set up in NORM as the first one past the
+        # scanned words (word R of bank 0) if the memory has it, replaced by the first
+        # hole that the scan finds (hole: found one).
         free_found = Signal()
         free_idx = Signal(ib)
+        hole = Signal()
         near_found = Signal()
         near_d = Signal(p.tw)
         near_idx = Signal(ib)
@@ -203,15 +216,16 @@ class NeuronUnit(wiring.Component):
 
         with m.If(phase == Phase.NORM):
             m.d.sync += [c.eq(0) for c in cnt]
-            m.d.sync += [used.eq(0), free_found.eq(0), near_found.eq(0), cand_found.eq(0)]
+            m.d.sync += [used.eq(0), near_found.eq(0), cand_found.eq(0), hole.eq(0),
+                         free_found.eq(rows != D), free_idx.eq(rows << lb)]
         with m.Elif((phase == Phase.SCAN) & s2_en):
             for l in range(L):
                 wp = lists[l][0]
                 m.d.comb += [wp.data.eq(s2_addr), wp.en.eq(s2_act[l])]
                 m.d.sync += cnt[l].eq(cnt[l] + s2_act[l])
             m.d.sync += used.eq(used + popcount)
-            with m.If(any_free & ~free_found):
-                m.d.sync += [free_found.eq(1), free_idx.eq(index(s2_addr, free_lane))]
+            with m.If(any_free & ~hole):
+                m.d.sync += [hole.eq(1), free_found.eq(1), free_idx.eq(index(s2_addr, free_lane))]
             with m.If(any_vld & (~near_found | (near_key < near_d))):
                 m.d.sync += [near_found.eq(1), near_d.eq(near_key),
                              near_idx.eq(index(s2_addr, near_lane))]
@@ -279,6 +293,15 @@ class NeuronUnit(wiring.Component):
             with m.If(create):
                 m.d.comb += [append.eq(1), append_idx.eq(free_idx)]
                 m.d.sync += [self.created.eq(1), self.created_idx.eq(free_idx)]
+                with m.If(~hole):
+                    m.d.sync += rows.eq(rows + 1)
+
+        # H rises with a created neuron (above) and with a valid word stored by the bus;
+        # nothing lowers it but CLEAR (a pruned neuron leaves a hole).
+        with m.If(phase == Phase.CLEAR):
+            m.d.sync += rows.eq(0)
+        with m.Elif(self.table_commit & (self.table_row >= rows)):
+            m.d.sync += rows.eq(self.table_row + 1)
 
         # ---------------------------------------------------------------- UPDATE walk
         # The item being read: (lane, position in that lane's list); item 0 is set up
