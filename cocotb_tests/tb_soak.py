@@ -16,7 +16,7 @@ import cocotb
 from mba.decoder_cases import cluster_stream, random_learning
 from mba.lockstep import EVENTS, Lockstep, Mismatch
 from mba.rtlsim.runner import params_from_env
-from mba.rtlsim.testbench import BlockingBus, DecoderTestbench, bridge
+from mba.rtlsim.testbench import BlockingBus, DecoderTestbench, run_sync
 
 PARAMS = params_from_env()
 
@@ -49,7 +49,7 @@ async def soak(dut):
             except Mismatch as exc:
                 return ls, str(exc)
 
-        ls, err = await bridge(run)()
+        ls, err = await run_sync(run)
         summary["decodes"] += ls.steps
         summary["streams"] += 1
         for k, v in ls.events.items():

@@ -6,19 +6,44 @@ The driver knows the hardware only through the register map
 - ``read(addr) -> (data, resp)`` and ``write(addr, data) -> resp`` (AXI4-Lite
   semantics, resp 0 = OKAY, 2 = SLVERR),
 - ``wait_idle()``: return once STATUS.BUSY is clear (the hardware backends wait for
-  an edge; the golden model is never busy).
+  an edge; the golden model is never busy),
+- optionally ``batch(ops)``: perform a list of operations in order and return their
+  results, as :func:`run_ops` does one by one; a simulator backend does the whole
+  list in one visit to the simulator. An operation is ``("r", addr)`` (result
+  ``(data, resp)``), ``("w", addr, data)`` (result ``resp``) or ``("wait",)``
+  (result None).
 
 The golden model (:class:`mba.decoder.model.ArmDecoderModel`), the Amaranth simulator
 (:class:`mba.hdl.sim_backend.AmaranthBus`) and the cocotb backends are such buses, so
 the firmware runs unchanged on each.
 """
 
+import dataclasses
+
 from ..decoder.model import DecodeResult
 from ..decoder.params import INDEX_NONE, DecoderParams, normaliser_scale
 from ..decoder.regmap import ID_VALUE, register_map
 from ..errors import MbaError
 
-__all__ = ["ArmDecoderDriver", "BusError", "Neuron"]
+__all__ = ["ArmDecoderDriver", "BusError", "Neuron", "run_ops"]
+
+
+def run_ops(bus, ops):
+    """Perform ``ops`` on ``bus``: with its ``batch`` when it has one, else one by one."""
+    batch = getattr(bus, "batch", None)
+    if batch is not None:
+        return batch(ops)
+    out = []
+    for op in ops:
+        if op[0] == "r":
+            out.append(bus.read(op[1]))
+        elif op[0] == "w":
+            out.append(bus.write(op[1], op[2]))
+        elif op[0] == "wait":
+            out.append(bus.wait_idle())
+        else:
+            raise ValueError(f"unknown bus operation {op!r}")
+    return out
 
 
 class BusError(RuntimeError):
@@ -141,30 +166,54 @@ class ArmDecoderDriver:
         for x in raw:
             if not -lim <= x < lim:
                 raise MbaError(f"raw input {x} does not fit 16 signed bits")
+        a = self._a
         autostart = self._ctrl & self.map["CTRL"].field("AUTOSTART").mask
+        ops = []
         for k in range(p.input_words):
             hi = raw[2 * k + 1] & 0xFFFF if 2 * k + 1 < p.dims else 0
-            self.write(f"INPUT{k}", (raw[2 * k] & 0xFFFF) | (hi << 16))
+            ops.append(("w", a[f"INPUT{k}"], (raw[2 * k] & 0xFFFF) | (hi << 16)))
         if not autostart:
-            self.write("CTRL", self._ctrl | self.map["CTRL"].pack(START=1))
-        self.bus.wait_idle()
-        return self.result()
+            ops.append(("w", a["CTRL"], self._ctrl | self.map["CTRL"].pack(START=1)))
+        # One visit to the bus: the inputs, the wait, and what a decode mostly reports
+        # (ACTIVE past COUNT reads 0xFFFF, so RESULT need not be read first).
+        ops += [("wait",), ("r", a["STATUS"]), ("r", a["EVENTS"]), ("r", a["ACTIVE0"])]
+        res = run_ops(self.bus, ops)
+        n_w = len(ops) - 4
+        if any(res[:n_w]):
+            raise BusError("a write of INPUT or CTRL got SLVERR")
+        for (_, resp), name in zip(res[-3:], ("STATUS", "EVENTS", "ACTIVE0")):
+            if resp:
+                raise BusError(f"read of {name} got SLVERR")
+        return self._outcome(res[-3][0], res[-2][0], res[-1][0])
 
     def result(self, *, cycles=False):
         """Read the outcome of the last decode."""
-        st = self.map["STATUS"].unpack(self.read("STATUS"))
-        count = self.field("RESULT", "COUNT")
-        ev = self.map["EVENTS"].unpack(self.read("EVENTS"))
+        out = self._outcome(self.read("STATUS"), self.read("EVENTS"), self.read("ACTIVE0"))
+        if cycles:
+            out = dataclasses.replace(out, cycles=self.read("CYCLES"))
+        return out
+
+    def _outcome(self, status, events, active0):
+        """A :class:`DecodeResult` from STATUS, EVENTS and ACTIVE0 (and ACTIVE1.. as needed)."""
+        st = self.map["STATUS"].unpack(status)
+        ev = self.map["EVENTS"].unpack(events)
         active = []
-        for k in range((count + 1) // 2):
-            w = self.read(f"ACTIVE{k}")
-            active.append(w & 0xFFFF)
-            if 2 * k + 1 < count:
-                active.append(w >> 16)
+        w, k = active0, 0
+        while True:
+            for idx in (w & 0xFFFF, w >> 16):
+                if idx == INDEX_NONE:
+                    break
+                active.append(idx)
+            else:
+                k += 1
+                if k < self.params.active_words:
+                    w = self.read(f"ACTIVE{k}")
+                    continue
+            break
         created = None if ev["CREATED"] == INDEX_NONE else ev["CREATED"]
         pruned = None if ev["PRUNED"] == INDEX_NONE else ev["PRUNED"]
         return DecodeResult(tuple(sorted(active)), created, pruned, bool(st["FULL"]),
-                            st["USED"], self.read("CYCLES") if cycles else 0)
+                            st["USED"], 0)
 
     # ------------------------------------------------------------- the neuron table
     def read_table(self):

@@ -3,8 +3,10 @@ of the coprocessor (one decoder per behaviour module).
 
 :func:`run_job` (in the CLI's process) builds the coprocessor's Verilog for the
 agent's decoder shapes and runs this module as a cocotb test. In the simulator's
-process the world and the firmware run in a bridge thread; the firmware reaches the
-RTL only through its drivers, over the AXI4-Lite bus model, at the decoders' bases
+process the world and the firmware run in a greenlet (:func:`~.testbench.run_sync`);
+the firmware reaches the RTL only through its drivers, over the AXI4-Lite bus model
+(:class:`~.testbench.RegisterManager`, one awaited edge a transaction and one visit to
+the simulator a decode), at the decoders' bases
 k * 0x1000 (:func:`mba.sim.run.run_with_agent` does the rest and writes the outputs).
 """
 
@@ -71,13 +73,14 @@ if cocotb is not None and os.environ.get(JOB_ENV):
 
         from ..firmware.agent import Agent
         from ..sim.run import agent_config, load_agent_state, run_with_agent
-        from .testbench import CLOCK_NS, BlockingBus, DecoderTestbench, bridge
+        from .testbench import CLOCK_NS, BlockingBus, DecoderTestbench, RegisterManager, run_sync
         job = json.loads(Path(os.environ[JOB_ENV]).read_text())
         tb = DecoderTestbench(dut)
-        await tb.start()
+        await tb.start(axi=False)
+        manager = RegisterManager(dut)
 
         def body():
-            bus = BlockingBus(tb)
+            bus = BlockingBus(manager)
             cfg = agent_config(job["checkpoint"], job["config"])
             agent = Agent(bus, cfg)
             if job["checkpoint"]:
@@ -88,4 +91,4 @@ if cocotb is not None and os.environ.get(JOB_ENV):
                 bus_counter=lambda: bus.accesses,
                 cycle_counter=lambda: get_sim_time("ns") / CLOCK_NS)
 
-        await bridge(body)()
+        await run_sync(body)

@@ -54,14 +54,15 @@ if cocotb is not None and os.environ.get(JOB_ENV):
         from ..decoder.cli import decode_rows
         from ..decoder.params import LearningParams
         from .runner import params_from_env
-        from .testbench import BlockingBus, DecoderTestbench, bridge
+        from .testbench import BlockingBus, DecoderTestbench, RegisterManager, run_sync
         job = json.loads(Path(os.environ[JOB_ENV]).read_text())
         params = params_from_env()
         learning = LearningParams(**job["learning"])
         tb = DecoderTestbench(dut)
-        await tb.start()
-        text, table, regs = await bridge(decode_rows)(
-            BlockingBus(tb), params, learning, job["rows"], job["ranges"])
+        await tb.start(axi=False)
+        text, table, regs = await run_sync(
+            decode_rows, BlockingBus(RegisterManager(dut)), params, learning, job["rows"],
+            job["ranges"])
         Path(job["result"]).write_text(json.dumps({
             "text": text, "table": [[n.valid, n.t, n.pr, list(n.c)] for n in table],
             "registers": regs}))

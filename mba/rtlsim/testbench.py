@@ -1,26 +1,73 @@
 """cocotb testbench of one ARM decoder (or of any top with an ``s_axil`` port, ``busy``
-and ``irq``): clock, reset, AXI4-Lite manager, and :class:`BlockingBus`, the bridge
-that lets the firmware's synchronous driver run against the simulated RTL.
+and ``irq``): clock, reset, two AXI4-Lite managers, and :class:`BlockingBus`, which
+lets the firmware's synchronous driver run against the simulated RTL.
 
-The firmware runs in a cocotb bridge thread (:func:`cocotb.task.bridge`); each of its
-register accesses resumes a coroutine on the simulator side
-(:func:`cocotb.task.resume`) that performs the AXI4-Lite transaction.
+The two managers have the same coroutine interface (``read``, ``write``,
+``wait_idle``, ``batch``):
+
+- :class:`AxiManager`, cocotbext-axi's ``AxiLiteMaster``: protocol-exact, with idle
+  and back-pressure generators; the verification suites use it.
+- :class:`RegisterManager`: a hand-written manager for this project's slave (one
+  transaction in flight, accepted only in its IDLE state, ``docs/arm-decoder.md``
+  section 9): it holds VALID from the request until the response appears, so one
+  transaction costs one awaited edge (the response's VALID) instead of one per clock.
+  It is a model of the CPU side for the closed loop, where the simulator's cost per
+  step is what counts; it is not a general AXI4-Lite manager (a slave that accepts
+  in its response state would see the request twice).
+
+The firmware runs in a greenlet (:func:`run_sync`): each register access switches to
+the simulator's coroutine, which performs it and switches back, with no thread hop.
 """
 
 import logging
 import warnings
 
 from cocotb.clock import Clock
-from cocotb.task import bridge, resume
 from cocotb.triggers import FallingEdge, RisingEdge, Timer
 from cocotbext.axi import AxiLiteBus, AxiLiteMaster
+from greenlet import getcurrent, greenlet
 
 # cocotbext-axi 0.1.28 still calls setimmediatevalue, deprecated in cocotb 2.
 warnings.filterwarnings("ignore", category=DeprecationWarning, module=r"cocotbext\.axi")
 
-__all__ = ["DecoderTestbench", "BlockingBus", "bridge"]
+__all__ = ["DecoderTestbench", "AxiManager", "RegisterManager", "BlockingBus", "run_sync"]
 
 CLOCK_NS = 10
+
+
+async def run_sync(fn, *args):
+    """Run the synchronous ``fn(*args)`` (the firmware) to its end and return its result.
+
+    ``fn`` runs in a greenlet; a :class:`BlockingBus` call inside it switches back here
+    with a coroutine to await, and the result (or the exception) goes back to ``fn``.
+    """
+    main = getcurrent()
+    child = greenlet(lambda: ("done", fn(*args)), parent=main)
+    req = child.switch()
+    while True:
+        if child.dead:
+            return req[1]
+        coro = req
+        try:
+            res = await coro
+        except BaseException as exc:       # into the firmware, where it was called
+            req = child.throw(exc)
+        else:
+            req = child.switch(res)
+
+
+async def _run_ops(manager, ops):
+    out = []
+    for op in ops:
+        if op[0] == "r":
+            out.append(await manager.read(op[1]))
+        elif op[0] == "w":
+            out.append(await manager.write(*op[1:]))
+        elif op[0] == "wait":
+            out.append(await manager.wait_idle())
+        else:
+            raise ValueError(f"unknown bus operation {op!r}")
+    return out
 
 
 class DecoderTestbench:
@@ -39,8 +86,12 @@ class DecoderTestbench:
             logging.getLogger(name).setLevel(logging.WARNING)
         self.axi = None
 
-    async def start(self):
-        """Start the clock (in C: ``impl="gpi"``), reset, wait for the clear."""
+    async def start(self, *, axi=True):
+        """Start the clock (in C: ``impl="gpi"``), reset, wait for the clear.
+
+        ``axi=False``: no cocotbext-axi manager (a :class:`RegisterManager` drives the
+        port instead; two managers must not drive one port).
+        """
         dut = self.dut
         dut.rst.value = 1
         for name in ("awvalid", "wvalid", "bready", "arvalid", "rready"):
@@ -48,8 +99,9 @@ class DecoderTestbench:
         Clock(dut.clk, CLOCK_NS, unit="ns", impl="gpi").start()
         await Timer(1, "ns")
         # Build the bus models after the inputs are driven: at t=0 they see X.
-        self.axi = AxiLiteMaster(AxiLiteBus.from_prefix(dut, "s_axil", bus_separator="__"),
-                                 dut.clk, dut.rst)
+        if axi:
+            self.axi = AxiLiteMaster(AxiLiteBus.from_prefix(dut, "s_axil", bus_separator="__"),
+                                     dut.clk, dut.rst)
         await self.reset()
 
     async def reset(self, cycles=2):
@@ -65,10 +117,6 @@ class DecoderTestbench:
         """Return once BUSY is low: one edge to wait on, never a poll."""
         if self.dut.busy.value:
             await FallingEdge(self.dut.busy)
-
-    async def read(self, addr):
-        r = await self.axi.read_dword(addr)
-        return r
 
     async def read_resp(self, addr):
         """``(data, resp)`` of one read, resp as an integer (0 OKAY, 2 SLVERR)."""
@@ -92,29 +140,115 @@ class DecoderTestbench:
         return int(resp.resp)
 
 
-class BlockingBus:
-    """The register-bus interface of the firmware's driver over a :class:`DecoderTestbench`.
+class RegisterManager:
+    """The closed loop's manager: one awaited edge per transaction (module docstring).
 
-    Use it only from a function run through :func:`cocotb.task.bridge`.
+    Parameters
+    ----------
+    dut
+        cocotb handle of the top, its reset done and its clock running.
     """
 
+    def __init__(self, dut):
+        self.dut = dut
+        pre = "s_axil__"
+        self._aw, self._w = getattr(dut, pre + "awaddr"), getattr(dut, pre + "wdata")
+        self._wstrb = getattr(dut, pre + "wstrb")
+        self._awvalid, self._wvalid = getattr(dut, pre + "awvalid"), getattr(dut, pre + "wvalid")
+        self._ar, self._arvalid = getattr(dut, pre + "araddr"), getattr(dut, pre + "arvalid")
+        self._bvalid, self._bresp = getattr(dut, pre + "bvalid"), getattr(dut, pre + "bresp")
+        self._rvalid, self._rresp = getattr(dut, pre + "rvalid"), getattr(dut, pre + "rresp")
+        self._rdata = getattr(dut, pre + "rdata")
+        # Responses are taken in the cycle they appear.
+        getattr(dut, pre + "bready").value = 1
+        getattr(dut, pre + "rready").value = 1
+        self._b_edge = RisingEdge(self._bvalid)
+        self._r_edge = RisingEdge(self._rvalid)
+        self._idle_edge = FallingEdge(dut.busy)
+
+    async def read(self, addr):
+        """``(data, resp)`` of one read."""
+        self._ar.value = addr
+        self._arvalid.value = 1
+        await self._r_edge
+        self._arvalid.value = 0
+        return int(self._rdata.value), int(self._rresp.value)
+
+    async def write(self, addr, data, strb=0xF):
+        """``resp`` of one write."""
+        self._aw.value = addr
+        self._w.value = data & 0xFFFFFFFF
+        self._wstrb.value = strb
+        self._awvalid.value = 1
+        self._wvalid.value = 1
+        await self._b_edge
+        self._awvalid.value = 0
+        self._wvalid.value = 0
+        return int(self._bresp.value)
+
+    async def wait_idle(self):
+        """Return once BUSY is low: one edge to wait on, never a poll."""
+        if self.dut.busy.value:
+            await self._idle_edge
+
+    async def batch(self, ops):
+        return await _run_ops(self, ops)
+
+
+class _TestbenchManager:
+    """:class:`DecoderTestbench`'s cocotbext-axi manager in the managers' interface."""
+
     def __init__(self, tb):
-        self.tb = tb
+        self.read = tb.read_resp
+        self.write = tb.write_resp
+        self.wait_idle = tb.wait_idle
+
+    async def batch(self, ops):
+        return await _run_ops(self, ops)
+
+
+class BlockingBus:
+    """The register-bus interface of the firmware's driver over a coroutine manager.
+
+    Use it only from a function run through :func:`run_sync`.
+
+    Parameters
+    ----------
+    manager : DecoderTestbench or RegisterManager
+        Who performs the transactions: the testbench's cocotbext-axi manager, or the
+        closed loop's :class:`RegisterManager`.
+    """
+
+    def __init__(self, manager):
+        self.manager = _TestbenchManager(manager) if isinstance(manager, DecoderTestbench) \
+            else manager
+        self._tb = manager if isinstance(manager, DecoderTestbench) else None
         self.accesses = 0
-        self._read = resume(tb.read_resp)
-        self._write = resume(tb.write_resp)
-        self._wait = resume(tb.wait_idle)
+        self._main = None
+
+    def _await(self, coro):
+        main = getcurrent().parent
+        if main is None:
+            raise RuntimeError("BlockingBus is used outside run_sync()")
+        return main.switch(coro)
 
     def read(self, addr):
         self.accesses += 1
-        return self._read(addr)
+        return self._await(self.manager.read(addr))
 
     def write(self, addr, data, strb=0xF):
         self.accesses += 1
-        return self._write(addr, data, strb)
+        return self._await(self.manager.write(addr, data, strb))
 
     def wait_idle(self):
-        self._wait()
+        self._await(self.manager.wait_idle())
+
+    def batch(self, ops):
+        """Run a list of operations in one visit to the simulator (``mba.firmware.driver``)."""
+        self.accesses += sum(op[0] != "wait" for op in ops)
+        return self._await(self.manager.batch(ops))
 
     def reset(self):
-        resume(self.tb.reset)()
+        if self._tb is None:
+            raise RuntimeError("reset needs the DecoderTestbench")
+        self._await(self._tb.reset())

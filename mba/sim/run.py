@@ -161,6 +161,11 @@ class CountingBus:
     def wait_idle(self):
         self.bus.wait_idle()
 
+    def batch(self, ops):
+        from ..firmware.driver import run_ops
+        self.accesses += sum(op[0] != "wait" for op in ops)
+        return run_ops(self.bus, ops)
+
 
 def load_agent_state(agent, checkpoint):
     """Restore a checkpoint into ``agent`` (the paper's copy from simulation to robot)."""
