@@ -42,6 +42,13 @@ def test_rates_are_nearest_powers_of_two():
     assert shift_from_rate(0.5) == 1 and shift_from_rate(0.01) == 7 and shift_from_rate(1) == 0
     with pytest.raises(MbaError, match=r"\(0, 1\]"):
         shift_from_rate(0)
+    # Three-bit shifts: rates below 2**-7 get 7; RATES keeps three bits per field.
+    assert shift_from_rate(2.0 ** -7) == 7 and shift_from_rate(1e-4) == 7
+    model = ArmDecoderModel(DecoderParams(neurons=16))
+    rates = register_map(model.params).addr("RATES")
+    assert model.write(rates, 0xFFFFFFFF) == 0
+    assert model.read(rates) == (0x070707, 0)
+    assert (model.alpha_shift, model.gamma_shift, model.eta_shift) == (7, 7, 7)
 
 
 @pytest.mark.parametrize("kw,msg", [

@@ -69,7 +69,7 @@ def test_random_stream(shape, seed):
 
 
 EDGES = [
-    ("RATES", 0x000000), ("RATES", 0x0F0F0F), ("RATES", 0x0F000F),
+    ("RATES", 0x000000), ("RATES", 0x070707), ("RATES", 0x070007), ("RATES", 0x0F0F0F),
     ("T_MIN", 0), ("T_MIN", -1), ("T_INI", 0), ("T_INI", -1),
     ("PR_MIN", 0), ("PR_MIN", 0xFFFF), ("PRUNE_AT", 0), ("PRUNE_AT", 0xFFFF),
     ("LFSR", 0), ("LFSR", 0xFFFF),

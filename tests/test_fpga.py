@@ -306,8 +306,8 @@ def test_the_default_coprocessor_against_the_goal(tmp_path):
     assert 0 < lutram_bits < table_bits / 4
     assert rep["lut_levels"] <= GOAL["lut_levels"]
     assert rep["muxf"] == 0 and rep["carry"] > 0
-    # A guard against regressions of the figure in docs/fpga.md (7,678 LUTs, 35.7%).
-    assert rep["luts"] <= 7900
+    # A guard against regressions of the figure in docs/fpga.md (7,330 LUTs, 34.1%).
+    assert rep["luts"] <= 7500
     goal = rep.goal()
     assert goal["mult18x18"][2] and goal["ramb16"][2] and goal["lut_levels"][2]
     if not goal["luts"][2]:

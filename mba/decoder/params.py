@@ -15,7 +15,8 @@ from dataclasses import dataclass
 from ..errors import MbaError
 
 __all__ = ["DecoderParams", "LearningParams", "PR_BITS", "PR_ONE", "RAW_BITS",
-           "NORM_FRAC", "SCALE_BITS", "INDEX_NONE", "MAX_NEURONS", "MAX_DIMS"]
+           "NORM_FRAC", "SCALE_BITS", "SHIFT_BITS", "MAX_SHIFT", "INDEX_NONE", "MAX_NEURONS",
+           "MAX_DIMS"]
 
 #: Width of the deactivation parameter Pr (unsigned fraction, value Pr / 2**16).
 PR_BITS = 16
@@ -27,6 +28,12 @@ RAW_BITS = 16
 NORM_FRAC = 12
 #: Width of the normaliser's scale register (unsigned, so an 18-bit signed multiplier operand).
 SCALE_BITS = 17
+#: Bits of a rate shift (RATES fields): rates 1 .. 2**-7. Three bits, not four: each
+#: bit is a stage of the four variable shifters of eqs. (1)-(3) and step 5, about 15
+#: LUTs each (docs/fpga.md, section 5).
+SHIFT_BITS = 3
+#: The largest rate shift: the smallest rate is 2**-MAX_SHIFT.
+MAX_SHIFT = (1 << SHIFT_BITS) - 1
 #: Index field value meaning "no neuron" (created/pruned/unused ACTIVE slots).
 INDEX_NONE = 0xFFFF
 MAX_NEURONS = 1024
@@ -156,11 +163,12 @@ def pr_from_real(value):
 
 
 def shift_from_rate(rate):
-    """The shift k whose 2**-k is nearest to ``rate`` (0 < rate <= 1), k in 0..15."""
+    """The shift k whose 2**-k is nearest to ``rate`` (0 < rate <= 1), k in 0..MAX_SHIFT
+    (a smaller rate gets MAX_SHIFT)."""
     if not 0 < rate <= 1:
         raise MbaError(f"a learning rate must be in (0, 1], not {rate}")
     import math
-    return _clamp(round(-math.log2(rate)), 0, 15)
+    return _clamp(round(-math.log2(rate)), 0, MAX_SHIFT)
 
 
 def _clamp(v, lo, hi):

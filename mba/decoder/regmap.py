@@ -17,7 +17,7 @@ Access rules, enforced by the RTL and the golden model alike:
 
 from dataclasses import dataclass, field
 
-from .params import DecoderParams, PR_BITS, RAW_BITS, SCALE_BITS
+from .params import DecoderParams, PR_BITS, RAW_BITS, SCALE_BITS, SHIFT_BITS
 
 __all__ = ["Field", "Register", "RegisterMap", "register_map", "WINDOW_BYTES", "ID_VALUE"]
 
@@ -175,8 +175,9 @@ def register_map(params=None):
         R("T_MIN", 0x028, "rw", "T_min of eqs. (2) and (3).", (F("VALUE", 0, tw, ""),)),
         R("PR_MIN", 0x02C, "rw", "Pr_min of step 5.", (F("VALUE", 0, PR_BITS, ""),)),
         R("RATES", 0x030, "rw", "The rates of eqs. (1)-(3) and step 5 as shifts: rate = 2**-shift.",
-          (F("ALPHA_SHIFT", 0, 4, "alpha, eq. (1)."), F("GAMMA_SHIFT", 8, 4, "gamma, eqs. (2), (3)."),
-           F("ETA_SHIFT", 16, 4, "eta, step 5."))),
+          (F("ALPHA_SHIFT", 0, SHIFT_BITS, "alpha, eq. (1)."),
+           F("GAMMA_SHIFT", 8, SHIFT_BITS, "gamma, eqs. (2), (3)."),
+           F("ETA_SHIFT", 16, SHIFT_BITS, "eta, step 5."))),
         R("PRUNE_AT", 0x034, "rw", "Pruning runs only while at least this many neurons are in use (0: always).",
           (F("VALUE", 0, 16, ""),)),
         R("DECODES", 0x038, "ro", "Decodes since reset (wraps).", (F("VALUE", 0, 32, ""),)),

@@ -12,6 +12,7 @@ from amaranth import *
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
+from ..decoder.params import SHIFT_BITS
 from .threshold_update import shift_right
 
 __all__ = ["CentreUpdate"]
@@ -34,7 +35,7 @@ class CentreUpdate(wiring.Component):
         Input (with the centre's fraction bits) and the neuron's centre.
     t : In(unsigned(tw))
         The neuron's threshold before eq. (2).
-    alpha_shift : In(4)
+    alpha_shift : In(SHIFT_BITS)
     load : In(1)
         ``c_new`` = ``s`` (a created neuron's centre).
     zero : In(1)
@@ -57,7 +58,7 @@ class CentreUpdate(wiring.Component):
             "s": In(unsigned(cw)).array(dims),
             "c": In(unsigned(cw)).array(dims),
             "t": In(unsigned(tw)),
-            "alpha_shift": In(4),
+            "alpha_shift": In(SHIFT_BITS),
             "load": In(1),
             "zero": In(1),
             "mul_a": Out(signed(cw + 1)).array(dims),

@@ -17,7 +17,7 @@ from amaranth.lib.wiring import In, Out
 
 from ..decoder.lfsr import lfsr_seed
 from ..decoder.params import (INDEX_NONE, NORM_FRAC, PR_BITS, RAW_BITS, SCALE_BITS,
-                              DecoderParams, LearningParams)
+                              SHIFT_BITS, DecoderParams, LearningParams)
 from ..decoder.regmap import ID_VALUE, OFF_ACTIVE, WINDOW_BYTES, register_map
 from .bus import AxiLiteSignature, AxiLiteSlave, RegisterBusSignature
 from .control import ControlUnit, Phase
@@ -135,9 +135,9 @@ class DecoderCore(wiring.Component):
         t_ini = Signal(p.tw, init=reset["T_INI"])
         t_min = Signal(p.tw, init=reset["T_MIN"])
         pr_min = Signal(PR_BITS, init=reset["PR_MIN"])
-        alpha_shift = Signal(4, init=reset["ALPHA_SHIFT"])
-        gamma_shift = Signal(4, init=reset["GAMMA_SHIFT"])
-        eta_shift = Signal(4, init=reset["ETA_SHIFT"])
+        alpha_shift = Signal(SHIFT_BITS, init=reset["ALPHA_SHIFT"])
+        gamma_shift = Signal(SHIFT_BITS, init=reset["GAMMA_SHIFT"])
+        eta_shift = Signal(SHIFT_BITS, init=reset["ETA_SHIFT"])
         prune_at = Signal(16, init=reset["PRUNE_AT"])
         cycles = Signal(ctl.cycle_bits)
         decodes = Signal(32)

@@ -12,7 +12,7 @@ from amaranth.lib import wiring
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
 
-from ..decoder.params import PR_BITS, PR_ONE, DecoderParams
+from ..decoder.params import PR_BITS, PR_ONE, SHIFT_BITS, DecoderParams
 from .centre_update import CentreUpdate
 from .control import Phase
 from .distance import ManhattanDistance
@@ -91,9 +91,9 @@ class NeuronUnit(wiring.Component):
             "t_ini": In(unsigned(p.tw)),
             "t_min": In(unsigned(p.tw)),
             "pr_min": In(unsigned(PR_BITS)),
-            "alpha_shift": In(4),
-            "gamma_shift": In(4),
-            "eta_shift": In(4),
+            "alpha_shift": In(SHIFT_BITS),
+            "gamma_shift": In(SHIFT_BITS),
+            "eta_shift": In(SHIFT_BITS),
             "prune_at": In(16),
             # shared multipliers
             "mul_a": Out(signed(p.cw + 1)).array(p.dims),

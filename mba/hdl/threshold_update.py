@@ -12,7 +12,7 @@ from amaranth import *
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-from ..decoder.params import PR_BITS
+from ..decoder.params import PR_BITS, SHIFT_BITS
 
 __all__ = ["ThresholdUpdate", "decay", "shift_right"]
 
@@ -66,11 +66,11 @@ class ThresholdUpdate(wiring.Component):
     Attributes
     ----------
     t, t_min : In(unsigned(tw))
-    gamma_shift : In(4)
+    gamma_shift : In(SHIFT_BITS)
     t_hold : In(1)
         ``t_new`` = ``t``.
     pr, pr_min : In(unsigned(16))
-    eta_shift : In(4)
+    eta_shift : In(SHIFT_BITS)
     pr_hold : In(1)
         ``pr_new`` = ``pr`` (step 5 does not apply: fewer than two neurons active).
     t_new : Out(unsigned(tw))
@@ -84,11 +84,11 @@ class ThresholdUpdate(wiring.Component):
         super().__init__({
             "t": In(unsigned(tw)),
             "t_min": In(unsigned(tw)),
-            "gamma_shift": In(4),
+            "gamma_shift": In(SHIFT_BITS),
             "t_hold": In(1),
             "pr": In(unsigned(PR_BITS)),
             "pr_min": In(unsigned(PR_BITS)),
-            "eta_shift": In(4),
+            "eta_shift": In(SHIFT_BITS),
             "pr_hold": In(1),
             "t_new": Out(unsigned(tw)),
             "pr_new": Out(unsigned(PR_BITS)),
