@@ -73,3 +73,24 @@ def test_docs_hold_the_register_map():
     doc = (ROOT / "docs" / "arm-decoder.md").read_text()
     table = doc.split("<!-- regmap:begin -->\n")[1].split("<!-- regmap:end -->")[0]
     assert table == register_map(DecoderParams()).markdown()
+
+
+def test_merged_clocked_processes_keep_every_statement(verilog, tmp_path):
+    """The simulators' Verilog (mba.rtlsim.runner) is Amaranth's with the one-assignment
+    clocked processes of each module merged: the same statements, fewer processes."""
+    from mba.hdl.verilog import merge_clocked_assignments
+    text = verilog.read_text()
+    merged = merge_clocked_assignments(text)
+
+    def statements(t):
+        return sorted(line for line in t.splitlines()
+                      if not re.fullmatch(r"\s*(always @\(posedge \w+\)( begin)?|end)\s*", line))
+
+    assert statements(merged) == statements(text)
+    procs = lambda t: len(re.findall(r"always @\(posedge", t))        # noqa: E731
+    modules = len(re.findall(r"(?m)^module ", text))
+    assert procs(merged) < procs(text) / 2 and procs(merged) >= modules - 1
+    merged_v = tmp_path / "merged.v"
+    merged_v.write_text(merged)
+    subprocess.run(["iverilog", "-g2005", "-o", str(tmp_path / "m.vvp"), str(merged_v)],
+                   check=True)

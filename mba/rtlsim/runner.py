@@ -63,7 +63,8 @@ def build(params, sim="icarus", *, build_root=None, waves=False, verilog_fn=None
     ``verilog_fn(path)`` writes other Verilog (a coprocessor) instead; ``name`` then
     names its build directory.
     """
-    from ..hdl.verilog import write_verilog
+    from ..fileio import atomic_write_text
+    from ..hdl.verilog import merge_clocked_assignments, write_verilog
     build_dir = Path(build_root or DEFAULT_BUILD_ROOT) / sim / (name or shape_id(params))
     build_dir.mkdir(parents=True, exist_ok=True)
     src = build_dir / f"{toplevel}.v"
@@ -71,6 +72,9 @@ def build(params, sim="icarus", *, build_root=None, waves=False, verilog_fn=None
         write_verilog(src, params, name=toplevel)
     else:
         verilog_fn(src)
+    # Icarus wakes every clocked process on every edge: one process per clock instead
+    # of one per flip-flop (the same circuit, ``merge_clocked_assignments``).
+    atomic_write_text(src, merge_clocked_assignments(src.read_text()))
     runner = _runner(sim)
     sources = [src]
     if sim == "icarus":
