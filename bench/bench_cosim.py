@@ -24,7 +24,7 @@ HERE = Path(__file__).resolve().parent
 
 def raw_rate(sim, shapes, root):
     built = runner.build(shapes[0], sim, build_root=root, toplevel="mba_coprocessor",
-                         name="rate", verilog_fn=lambda p: write_coprocessor_verilog(
+                         name="rate", hdl_clock=True, verilog_fn=lambda p: write_coprocessor_verilog(
                              p, shapes, name="mba_coprocessor"))
     out = Path(root) / f"rate-{sim}.json"
     runner.run(built, "tb_cycle_rate", test_dir=HERE,

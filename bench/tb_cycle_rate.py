@@ -1,8 +1,9 @@
 """cocotb module for bench/bench_cosim.py: the raw clock-cycle rate of a design.
 
-Two figures: idle cycles per second (the clock alone), and cycles per second while
-every decoder of the coprocessor decodes back to back (started together through the
-global START register).
+Two figures: idle cycles per second (the clock alone, no Python activity), and cycles
+per second while every decoder of the coprocessor decodes back to back (started
+together through the global START register), each with its last neuron in use so that
+every decode scans the whole memory.
 """
 
 import json
@@ -10,8 +11,10 @@ import os
 import time
 
 import cocotb
-from cocotb.triggers import ClockCycles, FallingEdge
+from cocotb.triggers import FallingEdge, Timer
 
+from mba.decoder.regmap import register_map
+from mba.rtlsim.runner import params_from_env
 from mba.rtlsim.testbench import DecoderTestbench
 
 
@@ -21,9 +24,16 @@ async def cycle_rate(dut):
     await tb.start()
     n = 20000
     t = time.perf_counter()
-    await ClockCycles(dut.clk, n)
+    await Timer(n * 10, "ns")
     idle = n / (time.perf_counter() - t)
     k = int(os.environ.get("MBA_DECODERS", "5"))
+    p = params_from_env()
+    rm = register_map(p)
+    for d in range(k):
+        base = d * 0x1000
+        for name, value in (("TABLE_INDEX", p.neurons - 1), ("TABLE_VALID", 1),
+                            ("TABLE_T", 0), ("TABLE_CTRL", 1)):
+            assert await tb.write_resp(base + rm.addr(name), value) == 0
     # every decoder: a first input creates neuron 0; later inputs update it
     busy_cycles, t = 0, time.perf_counter()
     for step in range(60):

@@ -44,7 +44,7 @@ def run_job(sim, scenario, *, seed, checkpoint, config, steps, learn, waves, out
             import hashlib
             name = "coprocessor-" + hashlib.sha256(name.encode()).hexdigest()[:16]
         built = runner.build(shapes[0], sim, build_root=Path(build_dir or tmp), waves=waves,
-                             toplevel=TOPLEVEL, name=name,
+                             toplevel=TOPLEVEL, name=name, hdl_clock=True,
                              verilog_fn=lambda p: write_coprocessor_verilog(p, shapes,
                                                                             name=TOPLEVEL))
         try:

@@ -5,7 +5,7 @@ lets the firmware's synchronous driver run against the simulated RTL.
 The two managers have the same coroutine interface (``read``, ``write``,
 ``wait_idle``, ``batch``):
 
-- :class:`AxiManager`, cocotbext-axi's ``AxiLiteMaster``: protocol-exact, with idle
+- the testbench's own, cocotbext-axi's ``AxiLiteMaster``: protocol-exact, with idle
   and back-pressure generators; the verification suites use it.
 - :class:`RegisterManager`: a hand-written manager for this project's slave (one
   transaction in flight, accepted only in its IDLE state, ``docs/arm-decoder.md``
@@ -20,6 +20,7 @@ the simulator's coroutine, which performs it and switches back, with no thread h
 """
 
 import logging
+import os
 import warnings
 
 from cocotb.clock import Clock
@@ -30,9 +31,9 @@ from greenlet import getcurrent, greenlet
 # cocotbext-axi 0.1.28 still calls setimmediatevalue, deprecated in cocotb 2.
 warnings.filterwarnings("ignore", category=DeprecationWarning, module=r"cocotbext\.axi")
 
-__all__ = ["DecoderTestbench", "AxiManager", "RegisterManager", "BlockingBus", "run_sync"]
+__all__ = ["DecoderTestbench", "RegisterManager", "BlockingBus", "run_sync", "CLOCK_NS"]
 
-CLOCK_NS = 10
+from .runner import CLOCK_ENV, CLOCK_NS
 
 
 async def run_sync(fn, *args):
@@ -87,7 +88,8 @@ class DecoderTestbench:
         self.axi = None
 
     async def start(self, *, axi=True):
-        """Start the clock (in C: ``impl="gpi"``), reset, wait for the clear.
+        """Start the clock (in C: ``impl="gpi"``, unless the build's wrapper runs it),
+        reset, wait for the clear.
 
         ``axi=False``: no cocotbext-axi manager (a :class:`RegisterManager` drives the
         port instead; two managers must not drive one port).
@@ -96,7 +98,8 @@ class DecoderTestbench:
         dut.rst.value = 1
         for name in ("awvalid", "wvalid", "bready", "arvalid", "rready"):
             getattr(dut, f"s_axil__{name}").value = 0
-        Clock(dut.clk, CLOCK_NS, unit="ns", impl="gpi").start()
+        if os.environ.get(CLOCK_ENV) != "hdl":       # else the wrapper runs the clock
+            Clock(dut.clk, CLOCK_NS, unit="ns", impl="gpi").start()
         await Timer(1, "ns")
         # Build the bus models after the inputs are driven: at t=0 they see X.
         if axi:
