@@ -108,7 +108,21 @@ class ArmDecoderModel:
         self.params = params or DecoderParams()
         self.map = register_map(self.params)
         self._learning = learning or LearningParams()
+        self._fast_paths()
         self.reset()
+
+    def _fast_paths(self):
+        """Offsets of the registers that every decode touches, and their field
+        positions from the map: read and written without the generic field walk."""
+        m = self.map
+        st = {f.name: f.lsb for f in m["STATUS"].fields}
+        self._st = (st["DONE"], st["CREATED"], st["PRUNED"], st["FULL"], st["USED"])
+        self._ev = tuple(f.lsb for f in m["EVENTS"].fields)      # CREATED, PRUNED
+        self._fast_read = {m.addr("STATUS"): self._read_status,
+                           m.addr("EVENTS"): self._read_events}
+        for k in range(self.params.active_words):
+            self._fast_read[m.addr(f"ACTIVE{k}")] = lambda k=k: self._read_active(k)
+        self._input_addr = {m.addr(f"INPUT{k}"): k for k in range(self.params.input_words)}
 
     # ------------------------------------------------------------------ state
     def reset(self):
@@ -271,6 +285,9 @@ class ArmDecoderModel:
 
     def read(self, addr):
         """An AXI4-Lite read: ``(data, resp)``."""
+        fast = self._fast_read.get(addr)
+        if fast is not None:
+            return fast(), OKAY
         reg = self.map.by_offset.get(addr)
         if reg is None:
             return 0, SLVERR
@@ -278,6 +295,10 @@ class ArmDecoderModel:
 
     def write(self, addr, data, strb=0xF):
         """An AXI4-Lite write: ``resp``. Errors change nothing."""
+        k = self._input_addr.get(addr)
+        if k is not None and strb == 0xF:
+            self._write_input(k, data)
+            return OKAY
         reg = self.map.by_offset.get(addr)
         if reg is None or reg.access == "ro" or strb != 0xF:
             return SLVERR
@@ -328,12 +349,7 @@ class ArmDecoderModel:
             c[int(name[7:])] = val["VALUE"]
             self.shadow[3] = tuple(c)
         elif name.startswith("INPUT"):
-            k = int(name[5:])
-            self.raw[2 * k] = val["LO"]
-            if 2 * k + 1 < p.dims:
-                self.raw[2 * k + 1] = val["HI"]
-            if self.autostart and k == p.input_words - 1:
-                self.decode()
+            self._write_input(int(name[5:]), data)
         elif name.startswith("NORM_OFFSET"):
             self.norm_offset[int(name[11:])] = val["VALUE"]
         elif name.startswith("NORM_SCALE"):
@@ -341,6 +357,34 @@ class ArmDecoderModel:
         else:  # pragma: no cover - the map and this switch must agree
             raise AssertionError(f"unhandled register {name}")
         return OKAY
+
+    def _write_input(self, k, data):
+        """INPUTk: raw inputs 2k (bits 15:0) and 2k+1 (31:16), signed; AUTOSTART."""
+        p = self.params
+        self.raw[2 * k] = _sext(data, RAW_BITS)
+        if 2 * k + 1 < p.dims:
+            self.raw[2 * k + 1] = _sext(data >> 16, RAW_BITS)
+        if self.autostart and k == p.input_words - 1:
+            self.decode()
+
+    def _read_status(self):
+        last = self.last
+        done, created, pruned, full, used = self._st
+        return ((int(self.done) << done) | ((last.created is not None) << created)
+                | ((last.pruned is not None) << pruned) | (int(last.full) << full)
+                | (last.used << used))
+
+    def _read_events(self):
+        last = self.last
+        c = INDEX_NONE if last.created is None else last.created
+        q = INDEX_NONE if last.pruned is None else last.pruned
+        return (c << self._ev[0]) | (q << self._ev[1])
+
+    def _read_active(self, k):
+        a = self.last.active
+        lo = a[2 * k] if 2 * k < len(a) else INDEX_NONE
+        hi = a[2 * k + 1] if 2 * k + 1 < len(a) else INDEX_NONE
+        return lo | (hi << 16)
 
     def _read_reg(self, name):
         p = self.params
@@ -356,14 +400,11 @@ class ArmDecoderModel:
         if name == "CTRL":
             return reg.pack(AUTOSTART=int(self.autostart), IRQ_EN=int(self.irq_en))
         if name == "STATUS":
-            return reg.pack(BUSY=0, DONE=int(self.done), CREATED=int(last.created is not None),
-                            PRUNED=int(last.pruned is not None), FULL=int(last.full),
-                            USED=last.used)
+            return self._read_status()
         if name == "RESULT":
             return reg.pack(COUNT=len(last.active))
         if name == "EVENTS":
-            return reg.pack(CREATED=none if last.created is None else last.created,
-                            PRUNED=none if last.pruned is None else last.pruned)
+            return self._read_events()
         if name == "CYCLES":
             return last.cycles
         if name == "LFSR":
@@ -404,9 +445,5 @@ class ArmDecoderModel:
         if name.startswith("NORM_SCALE"):
             return self.norm_scale[int(name[10:])]
         if name.startswith("ACTIVE"):
-            k = int(name[6:])
-            a = last.active
-            lo = a[2 * k] if 2 * k < len(a) else none
-            hi = a[2 * k + 1] if 2 * k + 1 < len(a) else none
-            return lo | (hi << 16)
+            return self._read_active(int(name[6:]))
         raise AssertionError(f"unhandled register {name}")  # pragma: no cover

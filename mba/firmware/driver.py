@@ -96,6 +96,15 @@ class ArmDecoderDriver:
         if bad:
             raise MbaError(f"decoder at 0x{base:X} has another shape: " + ", ".join(bad))
         self._ctrl = 0
+        # What every decode uses, looked up once.
+        m = self.map
+        self._f_full, self._f_used = m["STATUS"].field("FULL"), m["STATUS"].field("USED")
+        self._f_created, self._f_pruned = m["EVENTS"].field("CREATED"), m["EVENTS"].field("PRUNED")
+        self._input_addrs = [self._a[f"INPUT{k}"] for k in range(p.input_words)]
+        self._decode_tail = [("wait",), ("r", self._a["STATUS"]), ("r", self._a["EVENTS"]),
+                             ("r", self._a["ACTIVE0"])]
+        self._autostart_mask = m["CTRL"].field("AUTOSTART").mask
+        self._start = m["CTRL"].pack(START=1)
 
     # ------------------------------------------------------------- raw access
     def read(self, name):
@@ -166,17 +175,15 @@ class ArmDecoderDriver:
         for x in raw:
             if not -lim <= x < lim:
                 raise MbaError(f"raw input {x} does not fit 16 signed bits")
-        a = self._a
-        autostart = self._ctrl & self.map["CTRL"].field("AUTOSTART").mask
         ops = []
-        for k in range(p.input_words):
+        for k, addr in enumerate(self._input_addrs):
             hi = raw[2 * k + 1] & 0xFFFF if 2 * k + 1 < p.dims else 0
-            ops.append(("w", a[f"INPUT{k}"], (raw[2 * k] & 0xFFFF) | (hi << 16)))
-        if not autostart:
-            ops.append(("w", a["CTRL"], self._ctrl | self.map["CTRL"].pack(START=1)))
+            ops.append(("w", addr, (raw[2 * k] & 0xFFFF) | (hi << 16)))
+        if not self._ctrl & self._autostart_mask:
+            ops.append(("w", self._a["CTRL"], self._ctrl | self._start))
         # One visit to the bus: the inputs, the wait, and what a decode mostly reports
         # (ACTIVE past COUNT reads 0xFFFF, so RESULT need not be read first).
-        ops += [("wait",), ("r", a["STATUS"]), ("r", a["EVENTS"]), ("r", a["ACTIVE0"])]
+        ops += self._decode_tail
         res = run_ops(self.bus, ops)
         n_w = len(ops) - 4
         if any(res[:n_w]):
@@ -195,8 +202,6 @@ class ArmDecoderDriver:
 
     def _outcome(self, status, events, active0):
         """A :class:`DecodeResult` from STATUS, EVENTS and ACTIVE0 (and ACTIVE1.. as needed)."""
-        st = self.map["STATUS"].unpack(status)
-        ev = self.map["EVENTS"].unpack(events)
         active = []
         w, k = active0, 0
         while True:
@@ -210,10 +215,10 @@ class ArmDecoderDriver:
                     w = self.read(f"ACTIVE{k}")
                     continue
             break
-        created = None if ev["CREATED"] == INDEX_NONE else ev["CREATED"]
-        pruned = None if ev["PRUNED"] == INDEX_NONE else ev["PRUNED"]
-        return DecodeResult(tuple(sorted(active)), created, pruned, bool(st["FULL"]),
-                            st["USED"], 0)
+        created, pruned = self._f_created.get(events), self._f_pruned.get(events)
+        return DecodeResult(tuple(sorted(active)), None if created == INDEX_NONE else created,
+                            None if pruned == INDEX_NONE else pruned,
+                            bool(self._f_full.get(status)), self._f_used.get(status), 0)
 
     # ------------------------------------------------------------- the neuron table
     def read_table(self):
