@@ -1,7 +1,7 @@
 """Closed-loop speed per backend: steps per second of the whole agent (five decoders)
 in the two-room workspace, with cycles per step and the simulator's raw cycle rate of
-the same coprocessor design beside them (the limit). Prints its figures;
-docs/results.md records them.
+the same coprocessor design beside them (the limit), each the median of three runs
+(amaranth: one). Prints its figures; docs/results.md records them.
 
     python bench/bench_cosim.py [--steps 300]
 """
@@ -48,8 +48,11 @@ def main():
         print(f"{'backend':10s} {'steps':>6s} {'steps/s':>9s} {'cycles/step':>12s} "
               f"{'bus/step':>9s} {'raw idle cyc/s':>15s} {'raw decoding cyc/s':>19s}")
         for backend, steps in plan:
-            s = run("two_rooms", backend, seed=1, checkpoint=ckpt, steps=steps,
-                    out_dir=Path(tmp) / backend, progress=False, build_dir=Path(tmp) / "b")
+            # The median of three runs (the machine's speed varies from run to run).
+            runs = [run("two_rooms", backend, seed=1, checkpoint=ckpt, steps=steps,
+                        out_dir=Path(tmp) / backend, progress=False, build_dir=Path(tmp) / "b")
+                    for _ in range(1 if backend == "amaranth" else 3)]
+            s = sorted(runs, key=lambda r: r["steps_per_s"])[len(runs) // 2]
             rate = raw_rate(backend, shapes, Path(tmp) / "r") \
                 if backend in ("icarus", "verilator") else {}
             print(f"{backend:10s} {s['steps']:>6d} {s['steps_per_s']:>9.1f} "

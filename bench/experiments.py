@@ -1,11 +1,15 @@
-"""The paper's four experiments (Sec. VI, Fig. 8), 10 seeds each, on the golden model.
+"""The paper's four experiments (Sec. VI, Fig. 8), 10 seeds each, on any backend.
 
 For each scenario and seed: train a fresh agent for a few episodes (``mba train``'s
 function, the world seeded by the seed), then one evaluation run with learning on, as
 the paper's robot kept learning, in a world with another seed. Prints a table and
 writes each run's outputs into ``runs/experiments/<scenario>/seed<k>/``.
 
-    python bench/experiments.py [--seeds 10] [--backend model]
+    python bench/experiments.py [--seeds 10] [--backend model|icarus|verilator]
+
+Training always runs on the golden model (the paper trained in simulation); the
+evaluation run is on ``--backend``, the RTL for icarus and verilator (one build,
+reused by every run: ``--build-dir``).
 """
 
 import argparse
@@ -29,6 +33,8 @@ def main():
     ap.add_argument("--backend", default="model")
     ap.add_argument("--out", default=str(ROOT / "runs" / "experiments"))
     ap.add_argument("--only", default=None, help="one scenario")
+    ap.add_argument("--build-dir", default=None,
+                    help="icarus/verilator: build the Verilog here (default: under --out)")
     args = ap.parse_args()
     table = {}
     for name, episodes in EXPERIMENTS.items():
@@ -43,7 +49,7 @@ def main():
             train(name, episodes, seed=seed, out=ckpt, progress=False)
             t_train = time.perf_counter() - t
             s = run(name, args.backend, seed=1000 + seed, checkpoint=ckpt, out_dir=out,
-                    progress=False)
+                    progress=False, build_dir=args.build_dir or Path(args.out) / "build")
             s["train_s"] = round(t_train, 2)
             s["train_episodes"] = episodes
             rows.append(s)
@@ -70,7 +76,8 @@ def main():
               f"{statistics.mean(path):>8.0f} {statistics.mean(train_s):>8.1f}  "
               + " ".join(f"{k}={v:.0f}" for k, v in cats.items()))
     Path(args.out).mkdir(parents=True, exist_ok=True)
-    (Path(args.out) / "experiments.json").write_text(json.dumps(summary, indent=1))
+    (Path(args.out) / "experiments.json").write_text(json.dumps(
+        {"backend": args.backend, "experiments": summary}, indent=1))
     return 0 if all(s["reached"] >= 0.9 * s["runs"] for s in summary.values()) else 1
 
 

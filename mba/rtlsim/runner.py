@@ -106,7 +106,7 @@ def build(params, sim="icarus", *, build_root=None, waves=False, verilog_fn=None
     """
     from ..fileio import atomic_write_text
     from ..hdl.verilog import merge_clocked_assignments, write_verilog
-    build_dir = Path(build_root or DEFAULT_BUILD_ROOT) / sim / (name or shape_id(params))
+    build_dir = (Path(build_root or DEFAULT_BUILD_ROOT) / sim / (name or shape_id(params))).resolve()
     build_dir.mkdir(parents=True, exist_ok=True)
     src = build_dir / f"{toplevel}.v"
     if verilog_fn is None:
