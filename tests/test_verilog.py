@@ -88,8 +88,9 @@ def test_merged_clocked_processes_keep_every_statement(verilog, tmp_path):
 
     assert statements(merged) == statements(text)
     procs = lambda t: len(re.findall(r"always @\(posedge", t))        # noqa: E731
-    modules = len(re.findall(r"(?m)^module ", text))
-    assert procs(merged) < procs(text) / 2 and procs(merged) >= modules - 1
+    # Every module with a clocked process keeps at least one (wrappers have none).
+    clocked = sum(1 for chunk in re.split(r"(?m)^(?=module )", text) if procs(chunk))
+    assert procs(merged) < procs(text) / 2 and procs(merged) >= clocked
     merged_v = tmp_path / "merged.v"
     merged_v.write_text(merged)
     subprocess.run(["iverilog", "-g2005", "-o", str(tmp_path / "m.vvp"), str(merged_v)],

@@ -11,10 +11,15 @@ One file per block of Fig. 4:
 ``memory.py``             memory unit: the neuron table in L block-RAM banks
 ``neuron_unit.py``        neuron unit: counter, lanes, trackers, update pass
 ``control.py``            control unit: the decode FSM
-``bus.py``                parameter and input-vector registers behind AXI4-Lite
-``decoder.py``            ``ArmDecoder``: all of the above (``DecoderCore`` behind the
-                          register bus, an AXI4-Lite slave in front)
-``coprocessor.py``        ``Coprocessor``: K decoders behind one AXI4-Lite port
+``bus.py``                AXI4-Lite slave and the internal register bus
+``decoder_state.py``      ``DecoderState``: a decoder's registers, memory, LFSR, results
+``decode_engine.py``      ``DecodeEngine``: control, normaliser, neuron unit, multipliers
+``engine_selector.py``    ``EngineSelector``: one engine for several decoders of a shape
+``decoder.py``            ``ArmDecoder``: all of the above (``DecoderCore``: a state and
+                          its own engine behind the register bus, an AXI4-Lite slave
+                          in front)
+``coprocessor.py``        ``Coprocessor``: K decoders behind one AXI4-Lite port, one
+                          engine per shape (``shared_engine``)
 ``platform.py``           xc2v2000 platform, UART bridge board top, ISE build plan
 ``synth.py``              yosys estimate against the xc2v2000, LUT-level counter
 ========================  ==========================================================

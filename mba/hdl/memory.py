@@ -41,6 +41,10 @@ class NeuronMemory(wiring.Component):
     Parameters
     ----------
     params : DecoderParams
+    read_gate : bool
+        Add ``rd_gate``: port A's read data is zero in the cycle after one with
+        ``rd_gate`` low (the block RAM's output reset, SSR on a RAMB16), so that the
+        read data of several memories can be ORed instead of multiplexed.
 
     Attributes
     ----------
@@ -54,15 +58,20 @@ class NeuronMemory(wiring.Component):
         Port B's address and write.
     b_rd_data : Out(NeuronLayout) array
         Port B: the word at ``wr_addr`` of the previous cycle.
+    rd_gate : In(1), with ``read_gate``
     """
 
-    def __init__(self, params):
+    def __init__(self, params, *, read_gate=False):
         if not isinstance(params, DecoderParams):
             raise TypeError(f"params must be a DecoderParams, not {params!r}")
+        if not isinstance(read_gate, bool):
+            raise TypeError(f"read_gate must be True or False, not {read_gate!r}")
         self.params = params
+        self.read_gate = read_gate
         layout = NeuronLayout(params)
         aw = max(1, (params.depth - 1).bit_length())
-        super().__init__({
+        extra = {"rd_gate": In(1)} if read_gate else {}
+        super().__init__({**extra,
             "rd_addr": In(aw).array(params.lanes),
             "rd_data": Out(layout).array(params.lanes),
             "a_wr_data": In(layout).array(params.lanes),
@@ -83,11 +92,20 @@ class NeuronMemory(wiring.Component):
         for b in range(p.lanes):
             mem = Memory(shape=NeuronLayout(p), depth=p.depth, init=[], attrs=attrs)
             m.submodules[f"bank{b}"] = mem
-            rd_a, wr_a = mem.read_port(), mem.write_port()
+            wr_a = mem.write_port()
             rd_b, wr_b = mem.read_port(), mem.write_port()
+            if self.read_gate:
+                # An asynchronous read and an output register with a synchronous reset:
+                # synthesis folds both into the block RAM's port (output reset SSR).
+                rd_a = mem.read_port(domain="comb")
+                q = Signal(NeuronLayout(p), name=f"bank{b}_a_q")
+                m.d.sync += q.eq(Mux(self.rd_gate, rd_a.data, 0))
+                m.d.comb += self.rd_data[b].eq(q)
+            else:
+                rd_a = mem.read_port()
+                m.d.comb += self.rd_data[b].eq(rd_a.data)
             m.d.comb += [
                 rd_a.addr.eq(self.rd_addr[b]), wr_a.addr.eq(self.rd_addr[b]),
-                self.rd_data[b].eq(rd_a.data),
                 wr_a.data.eq(self.a_wr_data[b]), wr_a.en.eq(self.a_wr_en[b]),
                 rd_b.addr.eq(self.wr_addr[b]), wr_b.addr.eq(self.wr_addr[b]),
                 self.b_rd_data[b].eq(rd_b.data),

@@ -1,6 +1,13 @@
 """Neuron unit (Fig. 4): the lanes that scan the memory, the trackers, and the update
 pass that applies eqs. (1), (2) and step 5 to the active neurons.
 
+It holds only what one decode needs (the trackers, the per-bank lists of active
+neurons, the update walk): what outlives a decode (the high-water mark H, the LFSR,
+the results and the ACTIVE list) is the decoder's state
+(:class:`~.decoder_state.DecoderState`), which the unit reads as inputs and updates
+through the strobes below, so that one unit can serve several decoders in turn
+(:class:`~.decode_engine.DecodeEngine`).
+
 SCAN is a three-stage pipeline across the ``L`` banks (read, distance, track) over
 the first R words of each bank, R = ceil(H/L) for the high-water mark H (every neuron
 from H on is unused, so the scan stops there); the trackers keep per-bank lists of the
@@ -19,7 +26,6 @@ from .centre_update import CentreUpdate
 from .control import Phase
 from .distance import ManhattanDistance
 from .memory import NeuronLayout
-from .pruning import Pruning
 from .threshold_update import ThresholdUpdate
 
 __all__ = ["NeuronUnit"]
@@ -71,15 +77,12 @@ class NeuronUnit(wiring.Component):
     Parameters
     ----------
     params : DecoderParams
-    lfsr_reset : int
-        LFSR state after reset.
     """
 
-    def __init__(self, params, *, lfsr_reset):
+    def __init__(self, params):
         if not isinstance(params, DecoderParams):
             raise TypeError(f"params must be a DecoderParams, not {params!r}")
         self.params = p = params
-        self._lfsr_reset = lfsr_reset
         layout = NeuronLayout(p)
         aw = max(1, (p.depth - 1).bit_length())
         kw = max((p.depth + 1).bit_length(), p.index_bits + 1)
@@ -89,11 +92,11 @@ class NeuronUnit(wiring.Component):
             "phase": In(3),
             "k": In(kw),
             "scan_end": In(1),
-            # to the control unit: words per bank that SCAN reads, ceil(H/L)
-            "rows": Out(range(p.depth + 1)),
-            # the bus stored a word of VALID = 1 at word table_row of a bank
-            "table_commit": In(1),
-            "table_row": In(aw),
+            # words per bank that SCAN reads, ceil(H/L) (the decoder's H); in DECIDE,
+            # rows_new is stored when rows_we (a create past the scanned words)
+            "rows": In(range(p.depth + 1)),
+            "rows_we": Out(1),
+            "rows_new": Out(range(p.depth + 1)),
             # inputs and learning registers
             "s": In(unsigned(p.width)).array(p.dims),
             "t_ini": In(unsigned(p.tw)),
@@ -119,22 +122,24 @@ class NeuronUnit(wiring.Component):
             # T_ini after eq. (3), to be stored when t_ini_we
             "t_ini_new": Out(unsigned(p.tw)),
             "t_ini_we": Out(1),
-            # LFSR access
-            "seed_en": In(1),
-            "seed": In(16),
-            "lfsr": Out(16),
-            # results of the last decode
-            "count": Out(ib + 1),
-            "created": Out(1),
-            "created_idx": Out(ib),
-            "pruned": Out(1),
-            "pruned_idx": Out(ib),
-            "full": Out(1),
-            "used": Out(ib + 1),
-            # active list, two entries per word for the bus
-            "act_addr": In(max(1, (p.active_words - 1).bit_length())),
-            "act_lo": Out(ib),
-            "act_hi": Out(ib),
+            # the decoder's pruning unit: in DECIDE, step its LFSR (prune_step) and
+            # prune = rnd() > cand_pr
+            "prune_step": Out(1),
+            "cand_pr": Out(PR_BITS),
+            "prune": In(1),
+            # results, to the decoder's registers: in DECIDE, used, full, pruned_idx
+            # and (when create) created_idx; set_pruned: the pruned neuron is written
+            "res_used": Out(ib + 1),
+            "res_full": Out(1),
+            "res_pruned_idx": Out(ib),
+            "res_created_idx": Out(ib),
+            "set_pruned": Out(1),
+            # the active list: append append_idx at entry out_count (two per ACTIVE
+            # word); count_next is the count after this cycle
+            "append": Out(1),
+            "append_idx": Out(ib),
+            "out_count": Out(ib + 1),
+            "count_next": Out(ib + 1),
         })
 
     def elaborate(self, platform):
@@ -246,62 +251,28 @@ class NeuronUnit(wiring.Component):
         ]
         prune_step = Signal()
         m.d.comb += prune_step.eq((phase == Phase.DECIDE) & (total >= 2) & (used >= self.prune_at))
-        m.submodules.pruning = pruning = Pruning(reset=self._lfsr_reset)
-        m.d.comb += [
-            pruning.step.eq(prune_step),
-            pruning.candidate_pr.eq(cand_pr),
-            pruning.seed_en.eq(self.seed_en),
-            pruning.seed.eq(self.seed),
-            self.lfsr.eq(pruning.state),
-        ]
+        m.d.comb += [self.prune_step.eq(prune_step), self.cand_pr.eq(cand_pr)]
         prune = Signal()        # prune cand_idx in this decode's UPDATE
         pr_decay = Signal()     # several active: step 5's Pr decay applies
         # Eq. (3) in DECIDE uses the threshold-update unit of eq. (2), idle until UPDATE.
         m.d.comb += self.t_ini_we.eq((phase == Phase.DECIDE) & ~create)
 
-        # Results.
-        out_count = Signal(ib + 1)
-        outs = []
-        for h in range(2):
-            om = Memory(shape=unsigned(ib), depth=max(2, p.active_words), init=[])
-            m.submodules[f"active{h}"] = om
-            outs.append((om.write_port(), om.read_port(domain="comb")))
-        # One address for both ports (single-port LUT RAM): the bus reads the list when
-        # no decode writes it (ACTIVE is defined only once DONE).
-        out_addr = Signal.like(self.act_addr)
-        writing = (phase == Phase.DECIDE) | (phase == Phase.UPDATE)
-        m.d.comb += out_addr.eq(Mux(writing, out_count >> 1, self.act_addr))
-        m.d.comb += [outs[0][1].addr.eq(out_addr), outs[1][1].addr.eq(out_addr),
-                     self.act_lo.eq(outs[0][1].data), self.act_hi.eq(outs[1][1].data)]
-        append = Signal()
-        append_idx = Signal(ib)
-        for h in range(2):
-            wp = outs[h][0]
-            m.d.comb += [wp.addr.eq(out_addr), wp.data.eq(append_idx),
-                         wp.en.eq(append & (out_count[0] == h))]
-        with m.If(append):
-            m.d.sync += out_count.eq(out_count + 1)
-        m.d.comb += self.count.eq(out_count)
+        # The active list of this decode (the decoder stores it).
+        out_count = self.out_count
+        append = self.append
+        append_idx = self.append_idx
+        m.d.comb += self.count_next.eq(Mux(phase == Phase.NORM, 0, out_count + append))
+        m.d.sync += out_count.eq(self.count_next)
 
-        with m.If(phase == Phase.NORM):
-            m.d.sync += [out_count.eq(0), self.created.eq(0), self.pruned.eq(0),
-                         self.full.eq(0)]
+        m.d.comb += [self.res_used.eq(used), self.res_full.eq(absorb),
+                     self.res_pruned_idx.eq(cand_idx), self.res_created_idx.eq(free_idx)]
         with m.If(phase == Phase.DECIDE):
-            m.d.sync += [self.used.eq(used), self.full.eq(absorb),
-                         prune.eq(prune_step & pruning.prune), pr_decay.eq(total >= 2),
-                         self.pruned_idx.eq(cand_idx)]
+            m.d.sync += [prune.eq(prune_step & self.prune), pr_decay.eq(total >= 2)]
             with m.If(create):
                 m.d.comb += [append.eq(1), append_idx.eq(free_idx)]
-                m.d.sync += [self.created.eq(1), self.created_idx.eq(free_idx)]
-                with m.If(~hole):
-                    m.d.sync += rows.eq(rows + 1)
-
-        # H rises with a created neuron (above) and with a valid word stored by the bus;
-        # nothing lowers it but CLEAR (a pruned neuron leaves a hole).
-        with m.If(phase == Phase.CLEAR):
-            m.d.sync += rows.eq(0)
-        with m.Elif(self.table_commit & (self.table_row >= rows)):
-            m.d.sync += rows.eq(self.table_row + 1)
+        # A create past the scanned words raises H by one word (the decoder stores it).
+        m.d.comb += [self.rows_we.eq((phase == Phase.DECIDE) & create & ~hole),
+                     self.rows_new.eq(rows + 1)]
 
         # ---------------------------------------------------------------- UPDATE walk
         # The item being read: (lane, position in that lane's list); item 0 is set up
@@ -359,7 +330,7 @@ class NeuronUnit(wiring.Component):
         # what pruned_idx becomes); in UPDATE they hold.
         is_pruned = Signal()
         prune_now = Signal()
-        m.d.comb += prune_now.eq(Mux(phase == Phase.DECIDE, prune_step & pruning.prune, prune))
+        m.d.comb += prune_now.eq(Mux(phase == Phase.DECIDE, prune_step & self.prune, prune))
         m.d.sync += is_pruned.eq(prune_now & (index(item_addr, item_lane) == cand_idx))
 
         # The word that port B writes comes out of the update datapath in every phase:
@@ -385,7 +356,7 @@ class NeuronUnit(wiring.Component):
         m.d.comb += [new.t.eq(tu.t_new), new.pr.eq(tu.pr_new), new.valid.eq(~zero)]
         with m.If(phase == Phase.UPDATE):
             with m.If(is_pruned):
-                m.d.sync += self.pruned.eq(1)
+                m.d.comb += self.set_pruned.eq(1)
             with m.Else():
                 m.d.comb += [append.eq(1), append_idx.eq(u_idx)]
 
