@@ -86,6 +86,115 @@ def test_two_decoders_of_a_coprocessor_match_two_golden_models():
     assert [d.read_table() for d in rtl] == [d.read_table() for d in ref]
 
 
+def _done_cycles(bus, K):
+    """Run until no decoder is busy; the cycle (from now) at which each decoder's irq
+    line last rose, or None."""
+    dut = bus.dut
+
+    async def tb(ctx):
+        rose = [None] * K
+        prev = ctx.get(dut.irqs)
+        t = 0
+        while ctx.get(dut.busy):
+            await bus._tick(ctx)
+            t += 1
+            now = ctx.get(dut.irqs)
+            for k in range(K):
+                if (now >> k) & 1 and not (prev >> k) & 1:
+                    rose[k] = t
+            prev = now
+        return rose
+
+    return bus._run(tb)
+
+
+SHAPES = [PA, PB, PA, PA, PB]
+LEARN = [LA, LB, LB, LA, LA]
+
+
+@pytest.mark.parametrize("shared", [True, False])
+def test_decoders_sharing_engines_match_golden_models(shared):
+    """Five decoders of two shapes: with shared_engine, decoders 0, 2, 3 share one
+    engine and 1, 4 another. Each decoder against its golden model decode by decode,
+    then all five started together through START: results, CYCLES, tables and the
+    order in which the engines serve them."""
+    cop = Coprocessor(decoders=SHAPES, learning=LEARN, shared_engine=shared)
+    assert cop.engine_groups == (((0, 2, 3), (1, 4)) if shared else tuple((k,) for k in range(5)))
+    bus = AmaranthBus(PA, dut=cop)
+    K = len(SHAPES)
+    rtl = [ArmDecoderDriver(bus, p, base=decoder_base(k)) for k, p in enumerate(SHAPES)]
+    ref = [ArmDecoderDriver(ArmDecoderModel(p, learning=lp), p) for p, lp in zip(SHAPES, LEARN)]
+    for d in rtl + ref:
+        d.configure(None)
+    rng = random.Random(11)
+    streams = [list(cluster_stream(p, rng, 60, centres=3 + k % 3)) for k, p in enumerate(SHAPES)]
+    for step in range(20):
+        for k in range(K):
+            x = streams[k][step]
+            assert rtl[k].decode(x) == ref[k].decode(x), (k, step)
+            assert _cycles_regs(rtl[k]) == _cycles_regs(ref[k]), (k, step)
+
+    for d in rtl + ref:
+        d.configure(None, autostart=False)
+    events = {"created": 0, "pruned": 0, "full": 0}
+    for step in range(20, 60):
+        for k in range(K):
+            _write_inputs(rtl[k], streams[k][step])
+            _write_inputs(ref[k], streams[k][step])
+        assert bus.write(GLOBAL_BASE + 0x008, 0b11111) == OKAY
+        if step == 20 and shared:
+            # The third decoder of an engine is still waiting: busy, and a second
+            # start of it is refused.
+            assert bus.read(GLOBAL_BASE + 0x00C)[0] >> 16 & 0b01000
+            assert bus.write(GLOBAL_BASE + 0x008, 0b01000) == SLVERR
+            bus.wait_idle()
+        else:
+            done = _done_cycles(bus, K)
+            assert all(t is not None for t in done), done
+        cycles = []
+        for k in range(K):
+            ref[k].write("CTRL", ref[k]._ctrl | 1)
+            want = ref[k].result()
+            assert rtl[k].result() == want, (k, step)
+            assert _cycles_regs(rtl[k]) == _cycles_regs(ref[k]), (k, step)
+            cycles.append(ref[k].read("CYCLES"))
+            events["created"] += want.created is not None
+            events["pruned"] += want.pruned is not None
+            events["full"] += want.full
+        if step == 20 and shared:
+            continue
+        if shared:
+            # One engine per shape, lowest decoder first: each decoder's DONE comes at
+            # least its own CYCLES after the previous one's in its group.
+            for group in cop.engine_groups:
+                for a, b in zip(group, group[1:]):
+                    assert done[b] - done[a] >= cycles[b], (step, group, done, cycles)
+        else:
+            # Independent engines: decoders of one shape started together end within
+            # the difference of their own decodes.
+            assert abs(done[2] - done[0]) <= abs(cycles[2] - cycles[0]) + 1, (done, cycles)
+    assert events["created"] and events["pruned"] and events["full"], events
+    for k in range(K):
+        assert rtl[k].read_table() == ref[k].read_table(), k
+        assert rtl[k].registers() == ref[k].registers(), k
+
+    # CTRL.CLEAR of two decoders of one engine: both end empty, H back to 0.
+    for k in (2, 3):
+        rtl[k].clear()
+        ref[k].clear()
+    for k in range(K):
+        assert rtl[k].read_table() == ref[k].read_table(), k
+        x = streams[k][0]
+        _write_inputs(rtl[k], x)
+        _write_inputs(ref[k], x)
+    assert bus.write(GLOBAL_BASE + 0x008, 0b11111) == OKAY
+    bus.wait_idle()
+    for k in range(K):
+        ref[k].write("CTRL", ref[k]._ctrl | 1)
+        assert rtl[k].result() == ref[k].result(), k
+        assert _cycles_regs(rtl[k]) == _cycles_regs(ref[k]), k
+
+
 def test_the_global_window_and_unmapped_windows():
     bus = AmaranthBus(PA, dut=Coprocessor(decoders=[PA, PA, PB]))
     assert bus.read(GLOBAL_BASE) == (COPRO_ID, OKAY)
@@ -112,7 +221,12 @@ def test_coprocessor_parameters_are_checked():
         Coprocessor(decoders=[PA] * 16)
     with pytest.raises(TypeError):
         Coprocessor(decoders=[PA, PA], learning=[LA])
+    with pytest.raises(TypeError, match=r"^shared_engine must be True or False, not 1$"):
+        Coprocessor(shared_engine=1)
     assert len(Coprocessor().decoders) == 5
+    assert Coprocessor().shared_engine is True
+    assert Coprocessor().engine_groups == ((0, 1, 2, 3, 4),)
+    assert Coprocessor(shared_engine=False).engine_groups == ((0,), (1,), (2,), (3,), (4,))
 
 
 # ------------------------------------------------------------------ the UART board top
@@ -215,11 +329,11 @@ def test_the_build_plan_holds_the_expected_files(platform, part, clock, tmp_path
     (["build", "--platform", "zedboard", "--out", "{tmp}/x"], "unknown platform 'zedboard'"),
     (["synth", "--top", "cpu"], "unknown top 'cpu'"),
     (["synth", "--top", "coprocessor", "--decoders", "15", "--dims", "8"],
-     "cannot fit the xc2v2000: it needs at least 120 MULT18X18, the device has 56"),
+     "cannot fit the xc2v2000: it needs at least 75 RAMB16, the device has 56"),
     (["synth", "--neurons", "1024", "--lanes", "16", "--dims", "8", "--width", "16"],
      "cannot fit the xc2v2000: it needs at least 112 RAMB16"),
-    (["build", "--platform", "xc2v2000", "--out", "{tmp}/x", "--decoders", "12",
-      "--dims", "5"], "cannot fit the xc2v2000"),
+    (["build", "--platform", "xc2v2000", "--out", "{tmp}/x", "--decoders", "15",
+      "--dims", "8"], "cannot fit the xc2v2000"),
     (["synth", "--top", "coprocessor", "--decoders", "0"], "--decoders must be between 1 and 15"),
     (["synth", "--decoders", "2"], "--decoders applies to --top coprocessor only"),
     (["verilog", "--top", "coprocessor", "--lanes", "3", "-o", "{tmp}/x.v"],
@@ -231,6 +345,14 @@ def test_cli_errors_are_one_clear_line(argv, message, tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("mba: error: ") and message in err, err
     assert not (tmp_path / "x").exists() and not (tmp_path / "x.v").exists()
+
+
+def test_the_hard_block_floor_counts_one_engine_per_shape():
+    from mba.hdl.synth import hard_block_floor
+    big = DecoderParams(dims=8)                       # 162-bit words: 5 RAMB16 each
+    assert hard_block_floor([big] * 8) == (64, 40)
+    assert hard_block_floor([big] * 8, shared_engine=True) == (8, 40)
+    assert hard_block_floor([big, PA, PB, PA], shared_engine=True) == (8 + 2 + 3, 5)
 
 
 def test_verilog_of_the_coprocessor(tmp_path, capsys):
@@ -296,7 +418,7 @@ def test_the_default_coprocessor_against_the_goal(tmp_path):
     rep = synthesise(coprocessor_verilog(), "mba_coprocessor")
     json.dumps(rep)                                   # the report is JSON-ready
     assert not rep.fits()
-    assert rep["mult18x18"] == 10                     # n shared multipliers per decoder
+    assert rep["mult18x18"] == 2                      # n multipliers of the one shared engine
     # The neuron memory is in block RAM: two RAMB16_S36_S36 per decoder, and the LUT
     # RAM holds only the active lists (far fewer bits than the tables).
     assert rep["cells"].get("RAMB16_S36_S36") == 10 == rep["ramb16"]
@@ -306,10 +428,9 @@ def test_the_default_coprocessor_against_the_goal(tmp_path):
     assert 0 < lutram_bits < table_bits / 4
     assert rep["lut_levels"] <= GOAL["lut_levels"]
     assert rep["muxf"] == 0 and rep["carry"] > 0
-    # A guard against regressions of the figure in docs/fpga.md (7,330 LUTs, 34.1%).
-    assert rep["luts"] <= 7500
+    # The LUT goal, and a guard against regressions of the figure in docs/fpga.md
+    # (5,067 LUTs, 23.6%).
+    assert rep["luts"] <= 5200
     goal = rep.goal()
-    assert goal["mult18x18"][2] and goal["ramb16"][2] and goal["lut_levels"][2]
-    if not goal["luts"][2]:
-        pytest.xfail(f"LUT goal not met: {rep['luts']} LUTs = {100 * rep['use']['luts']:.1f}% "
-                     f"of {XC2V2000['luts']} (goal 25%); docs/fpga.md, 'The LUT goal'")
+    assert all(met for _, _, met in goal.values()), goal
+    assert rep["luts"] <= int(GOAL["lut_fraction"] * XC2V2000["luts"]) == 5376

@@ -111,7 +111,8 @@ def _synth(args):
     else:
         decoders = _decoders(args, params)
         name = "mba_coprocessor"
-        check_fits(decoders, f"a coprocessor of {len(decoders)} decoders {_describe(params)}")
+        check_fits(decoders, f"a coprocessor of {len(decoders)} decoders {_describe(params)}",
+                   shared_engine=True)
         text = coprocessor_verilog(decoders, name=name)
     report = synthesise(text, name, widelut=args.widelut, keep=args.netlist)
     report["decoders"] = [p.to_dict() for p in decoders]
@@ -134,7 +135,8 @@ def _build(args):
     params = params_from_args(args)
     decoders = _decoders(args, params)
     if args.platform == "xc2v2000":
-        check_fits(decoders, f"a coprocessor of {len(decoders)} decoders {_describe(params)}")
+        check_fits(decoders, f"a coprocessor of {len(decoders)} decoders {_describe(params)}",
+                   shared_engine=True)
     learning = learning_from_args(args)
     files = build_plan(args.platform, args.out, decoders=decoders, learning=learning,
                        baud=args.baud)

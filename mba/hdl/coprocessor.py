@@ -13,9 +13,22 @@ anything else      unmapped: SLVERR, nothing changes
 What the decoders share: the AXI4-Lite slave (one transaction in flight for the
 whole coprocessor, 4 cycles as for one decoder), the internal register bus with
 its address and write data, and therefore the address-decoding logic of decoders
-of the same shape (synthesis merges identical logic). Nothing of a decode is
-shared: each decoder has its own memory, multipliers, registers and control, and
-all of them can decode at the same time.
+of the same shape (synthesis merges identical logic).
+
+With ``shared_engine=True`` (the default) the decoders of one shape (equal
+``DecoderParams``) also share one decode engine (:class:`~.decode_engine.DecodeEngine`:
+control unit, normaliser, neuron unit, the n multipliers) through an
+:class:`~.engine_selector.EngineSelector`; each keeps its state
+(:class:`~.decoder_state.DecoderState`: registers, neuron memory, LFSR, T_INI,
+DECODES, results, ACTIVE). The firmware decodes the modules one after another, so
+one engine per shape is enough. Serialisation: a decoder started while its engine is
+busy waits, BUSY from its start to its DONE; when the engine frees, the lowest-numbered
+waiting decoder goes next. CYCLES counts the engine's cycles of the decoder's own
+decode (``docs/arm-decoder.md``, section 9), not the wait; nothing else a decoder
+shows changes. A shape held by one decoder only gets an engine of its own.
+
+With ``shared_engine=False`` each decoder has its own engine and all of them can
+decode at the same time.
 """
 
 from amaranth import *
@@ -26,7 +39,10 @@ from ..decoder.params import DecoderParams, LearningParams
 from ..decoder.regmap import WINDOW_BYTES
 from ..errors import MbaError
 from .bus import AxiLiteSignature, AxiLiteSlave
+from .decode_engine import DecodeEngine
 from .decoder import ADDR_WIDTH as DECODER_ADDR_WIDTH, DecoderCore
+from .decoder_state import DecoderState
+from .engine_selector import EngineSelector
 
 __all__ = ["Coprocessor", "COPRO_ADDR_WIDTH", "GLOBAL_BASE", "GLOBAL_REGISTERS", "COPRO_ID",
            "MAX_DECODERS", "DEFAULT_DECODERS", "decoder_base"]
@@ -69,6 +85,9 @@ class Coprocessor(wiring.Component):
         One entry per decoder (1 to 15); five default decoders when omitted.
     learning : LearningParams or sequence of LearningParams, optional
         Reset values of the learning registers, for all decoders or one per decoder.
+    shared_engine : bool
+        One decode engine per shape, shared by the decoders of that shape (default),
+        or one engine per decoder (``False``).
 
     Attributes
     ----------
@@ -81,7 +100,9 @@ class Coprocessor(wiring.Component):
         Some decoder is busy.
     """
 
-    def __init__(self, *, decoders=None, learning=None):
+    def __init__(self, *, decoders=None, learning=None, shared_engine=True):
+        if not isinstance(shared_engine, bool):
+            raise TypeError(f"shared_engine must be True or False, not {shared_engine!r}")
         if decoders is None:
             decoders = [DecoderParams()] * DEFAULT_DECODERS
         if isinstance(decoders, DecoderParams) or not hasattr(decoders, "__len__"):
@@ -99,6 +120,12 @@ class Coprocessor(wiring.Component):
             raise TypeError("learning must be a LearningParams or one per decoder")
         self.decoders = decoders
         self.learning = learning
+        self.shared_engine = shared_engine
+        #: Decoder indices per engine: one group per shape when shared, else one each.
+        groups = {}
+        for k, p in enumerate(decoders):
+            groups.setdefault(p if shared_engine else k, []).append(k)
+        self.engine_groups = tuple(tuple(g) for g in groups.values())
         super().__init__({
             "s_axil": In(AxiLiteSignature(COPRO_ADDR_WIDTH)),
             "irq": Out(1),
@@ -114,11 +141,28 @@ class Coprocessor(wiring.Component):
         bus = axi.reg
         target = bus.addr[DECODER_ADDR_WIDTH:]     # which 4 KiB window
 
-        cores = []
-        for k, (p, lp) in enumerate(zip(self.decoders, self.learning)):
-            core = DecoderCore(p, learning=lp)
-            m.submodules[f"decoder{k}"] = core
-            cores.append(core)
+        cores = [None] * K
+        for g, group in enumerate(self.engine_groups):
+            p = self.decoders[group[0]]
+            if len(group) == 1:
+                k, = group
+                cores[k] = m.submodules[f"decoder{k}"] = DecoderCore(p, learning=self.learning[k])
+                continue
+            m.submodules[f"engine{g}"] = engine = DecodeEngine(p)
+            m.submodules[f"selector{g}"] = selector = EngineSelector(p, count=len(group))
+            wiring.connect(m, engine.port, selector.engine)
+            m.d.comb += [engine.start.eq(selector.start), engine.clear.eq(selector.clear)]
+            for j, k in enumerate(group):
+                cores[k] = state = DecoderState(p, learning=self.learning[k], shared=True)
+                m.submodules[f"decoder{k}"] = state
+                wiring.connect(m, selector.decoders[j], state.engine)
+                m.d.comb += [
+                    selector.req_start[j].eq(state.req_start),
+                    selector.req_clear[j].eq(state.req_clear),
+                    state.grant.eq(selector.grant[j]),
+                    state.sel.eq(selector.sel[j]),
+                ]
+        for k, core in enumerate(cores):
             m.d.comb += [
                 core.bus.valid.eq(bus.valid & (target == k)),
                 core.bus.write.eq(bus.write),

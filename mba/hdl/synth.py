@@ -297,24 +297,26 @@ def cell_summary(cells):
 _RAMB16_ASPECTS = ((36, 512), (18, 1024), (9, 2048), (4, 4096), (2, 8192), (1, 16384))
 
 
-def hard_block_floor(decoders):
+def hard_block_floor(decoders, *, shared_engine=False):
     """Lower bounds of the MULT18X18 and RAMB16 that decoders of these shapes take:
-    n shared multipliers each, and, for tables marked for block RAM (N >= 128), the
-    fewest RAMB16 that hold each bank at a port width that reads a word per cycle.
+    n multipliers per decode engine (one per decoder, or with ``shared_engine`` one per
+    distinct shape), and, for tables marked for block RAM (N >= 128), the fewest RAMB16
+    that hold each bank at a port width that reads a word per cycle.
     Returns ``(mult18x18, ramb16)``."""
     from .memory import BLOCK_RAM_FROM
-    mult = ramb = 0
+    ramb = 0
+    engines = set(decoders) if shared_engine else decoders
+    mult = sum(p.dims for p in engines)
     for p in decoders:
-        mult += p.dims
         if p.neurons >= BLOCK_RAM_FROM:
             per_bank = min(-(-p.word_bits // w) * -(-p.depth // d) for w, d in _RAMB16_ASPECTS)
             ramb += p.lanes * per_bank
     return mult, ramb
 
 
-def check_fits(decoders, what):
+def check_fits(decoders, what, *, shared_engine=False):
     """MbaError, before any synthesis, when ``decoders`` cannot fit the xc2v2000."""
-    mult, ramb = hard_block_floor(decoders)
+    mult, ramb = hard_block_floor(decoders, shared_engine=shared_engine)
     for name, need, cap in (("MULT18X18", mult, XC2V2000["mult18x18"]),
                             ("RAMB16", ramb, XC2V2000["ramb16"])):
         if need > cap:
