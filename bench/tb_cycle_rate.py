@@ -11,7 +11,7 @@ import os
 import time
 
 import cocotb
-from cocotb.triggers import FallingEdge, Timer
+from cocotb.triggers import Timer
 
 from mba.decoder.regmap import register_map
 from mba.rtlsim.runner import params_from_env
@@ -39,7 +39,7 @@ async def cycle_rate(dut):
     for step in range(60):
         assert await tb.write_resp(0xF008, (1 << k) - 1) == 0
         c0 = cocotb.utils.get_sim_time("ns")
-        await FallingEdge(dut.busy)
+        await tb.wait_idle()
         busy_cycles += (cocotb.utils.get_sim_time("ns") - c0) / 10
     busy = busy_cycles / (time.perf_counter() - t)
     with open(os.environ["MBA_RATE_OUT"], "w") as f:

@@ -57,6 +57,20 @@ async def run_sync(fn, *args):
             req = child.switch(res)
 
 
+async def _wait_not_busy(busy, falling, clock_edge):
+    """Wait until ``busy`` is low, and believe a falling edge only at the next clock edge.
+
+    ``busy`` is an OR of registered terms; an event-driven simulator can show it low
+    for zero time while they update in the same step (seen on Icarus when a decoder
+    that waited for its shared engine takes it over from another). At a rising clock
+    edge the values read are those the last cycle settled to, so a glitch is not
+    mistaken for idle there.
+    """
+    while busy.value:
+        await falling
+        await clock_edge
+
+
 async def _run_ops(manager, ops):
     out = []
     for op in ops:
@@ -118,8 +132,7 @@ class DecoderTestbench:
 
     async def wait_idle(self):
         """Return once BUSY is low: one edge to wait on, never a poll."""
-        if self.dut.busy.value:
-            await FallingEdge(self.dut.busy)
+        await _wait_not_busy(self.dut.busy, FallingEdge(self.dut.busy), RisingEdge(self.dut.clk))
 
     async def read_resp(self, addr):
         """``(data, resp)`` of one read, resp as an integer (0 OKAY, 2 SLVERR)."""
@@ -168,6 +181,7 @@ class RegisterManager:
         self._b_edge = RisingEdge(self._bvalid)
         self._r_edge = RisingEdge(self._rvalid)
         self._idle_edge = FallingEdge(dut.busy)
+        self._clk_edge = RisingEdge(dut.clk)
 
     async def read(self, addr):
         """``(data, resp)`` of one read."""
@@ -191,8 +205,7 @@ class RegisterManager:
 
     async def wait_idle(self):
         """Return once BUSY is low: one edge to wait on, never a poll."""
-        if self.dut.busy.value:
-            await self._idle_edge
+        await _wait_not_busy(self.dut.busy, self._idle_edge, self._clk_edge)
 
     async def batch(self, ops):
         return await _run_ops(self, ops)
