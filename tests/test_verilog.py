@@ -95,3 +95,29 @@ def test_merged_clocked_processes_keep_every_statement(verilog, tmp_path):
     merged_v.write_text(merged)
     subprocess.run(["iverilog", "-g2005", "-o", str(tmp_path / "m.vvp"), str(merged_v)],
                    check=True)
+
+
+def test_simulation_verilog_keeps_every_statement(verilog, tmp_path):
+    """The simulators' Verilog also drives each wire that Amaranth assigns part by part
+    from one process of the same part assignments (a reg): nothing else changes."""
+    from mba.hdl.verilog import merge_clocked_assignments, simulation_verilog
+    text = merge_clocked_assignments(verilog.read_text())
+    sim = simulation_verilog(verilog.read_text())
+
+    def statements(t):
+        out = []
+        for line in t.splitlines():
+            if re.fullmatch(r"\s*(always @(\*|\(posedge \w+\))( begin)?|end)\s*", line):
+                continue
+            line = re.sub(r"^\s*assign ", "", line.strip())
+            out.append(re.sub(r"^(wire|reg) ", "net ", line))
+        return sorted(out)
+
+    assert statements(sim) == statements(text)
+    parts = re.findall(r"(?m)^  assign \\?\S+ ?\[\d+(?::\d+)?\] = ", text)
+    if parts:
+        assert len(re.findall(r"(?m)^  assign \\?\S+ ?\[\d+(?::\d+)?\] = ", sim)) < len(parts)
+    sim_v = tmp_path / "sim.v"
+    sim_v.write_text(sim)
+    subprocess.run(["iverilog", "-g2005", "-o", str(tmp_path / "s.vvp"), str(sim_v)],
+                   check=True)

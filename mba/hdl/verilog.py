@@ -1,5 +1,6 @@
 """Verilog generation of the ARM decoder and of the coprocessor."""
 
+import collections
 import re
 
 from amaranth.back import verilog
@@ -9,11 +10,71 @@ from .coprocessor import Coprocessor
 from .decoder import ArmDecoder
 
 __all__ = ["decoder_verilog", "write_verilog", "coprocessor_verilog", "write_coprocessor_verilog",
-           "merge_clocked_assignments"]
+           "merge_clocked_assignments", "procedural_part_assignments", "simulation_verilog"]
 
 # One flip-flop as Amaranth's Verilog backend writes it: a process of one non-blocking
 # assignment.
 _FF = re.compile(r"^  always @\(posedge (\w+)\)\n(    [^\n;]+ <= [^\n;]+;\n)", re.M)
+
+
+def simulation_verilog(text):
+    """Amaranth's Verilog as the simulators run it: the same circuit, written the way an
+    event-driven simulator evaluates cheaply (:func:`merge_clocked_assignments`,
+    :func:`procedural_part_assignments`)."""
+    return procedural_part_assignments(merge_clocked_assignments(text))
+
+
+_PART = re.compile(r"^  assign (\\?\S+) ?\[(\d+)(?::(\d+))?\] = ([^\n;]+);\n", re.M)
+_WIRE = re.compile(r"^  wire (?:\[(\d+):0\] )?(\\?\S+) ?;\n", re.M)
+
+
+def procedural_part_assignments(text):
+    """The same design with each wire that is driven part by part (``assign w[15:0] =
+    a; assign w[31:16] = b;``, as Amaranth writes a struct's fields) made a reg driven
+    by one ``always @*`` process of the same part assignments.
+
+    Icarus joins a net's partial drivers in a strength-aware concatenation and converts
+    it bit by bit for every reader whenever a part changes: with the coprocessor's
+    66-bit neuron word going to every decoder, that conversion was two thirds of its
+    time in the closed loop. A process of part assignments is the same function of the
+    same inputs, held in a plain vector. Only wires whose parts cover every bit are
+    changed.
+    """
+    out = []
+    for chunk in re.split(r"(?m)^(?=module )", text):
+        parts = collections.defaultdict(list)
+        for m in _PART.finditer(chunk):
+            parts[m.group(1)].append(m)
+        widths = {m.group(2): int(m.group(1) or 0) + 1 for m in _WIRE.finditer(chunk)}
+        whole = set()
+        for name, ms in parts.items():
+            bits = set()
+            for m in ms:
+                hi = int(m.group(2))
+                bits |= set(range(int(m.group(3) or hi), hi + 1))
+            if name in widths and bits == set(range(widths[name])):
+                whole.add(name)
+        if not whole:
+            out.append(chunk)
+            continue
+        blocks = collections.defaultdict(list)
+
+        def take(m):
+            if m.group(1) not in whole:
+                return m.group(0)
+            blocks[m.group(1)].append("    " + m.group(0)[len("  assign "):])
+            return ""
+        chunk = _PART.sub(take, chunk)
+        for name in whole:
+            # An escaped identifier (\\new) ends at white space: keep one after it.
+            sp = " " if name.startswith("\\") else ""
+            chunk = re.sub(rf"(?m)^  wire ((?:\[\d+:0\] )?){re.escape(name)} ?;$",
+                           lambda m: f"  reg {m.group(1)}{name}{sp};", chunk, count=1)
+        end = chunk.rindex("endmodule")
+        chunk = (chunk[:end] + "".join("  always @* begin\n" + "".join(lines) + "  end\n"
+                                       for lines in blocks.values()) + chunk[end:])
+        out.append(chunk)
+    return "".join(out)
 
 
 def merge_clocked_assignments(text):

@@ -105,7 +105,7 @@ def build(params, sim="icarus", *, build_root=None, waves=False, verilog_fn=None
     :func:`clock_wrapper` (top ``<toplevel>_clocked``), whose clock runs without Python.
     """
     from ..fileio import atomic_write_text
-    from ..hdl.verilog import merge_clocked_assignments, write_verilog
+    from ..hdl.verilog import simulation_verilog, write_verilog
     build_dir = (Path(build_root or DEFAULT_BUILD_ROOT) / sim / (name or shape_id(params))).resolve()
     build_dir.mkdir(parents=True, exist_ok=True)
     src = build_dir / f"{toplevel}.v"
@@ -113,9 +113,8 @@ def build(params, sim="icarus", *, build_root=None, waves=False, verilog_fn=None
         write_verilog(src, params, name=toplevel)
     else:
         verilog_fn(src)
-    # Icarus wakes every clocked process on every edge: one process per clock instead
-    # of one per flip-flop (the same circuit, ``merge_clocked_assignments``).
-    atomic_write_text(src, merge_clocked_assignments(src.read_text()))
+    # The same circuit, written so that an event-driven simulator evaluates it cheaply.
+    atomic_write_text(src, simulation_verilog(src.read_text()))
     runner = _runner(sim)
     sources = [src]
     design = toplevel
