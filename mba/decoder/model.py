@@ -390,7 +390,6 @@ class ArmDecoderModel:
         p = self.params
         reg = self.map[name]
         last = self.last
-        none = INDEX_NONE
         if name == "ID":
             return ID_VALUE
         if name == "CONFIG0":

@@ -240,7 +240,6 @@ class BlockingBus:
             else manager
         self._tb = manager if isinstance(manager, DecoderTestbench) else None
         self.accesses = 0
-        self._main = None
 
     def _await(self, coro):
         main = getcurrent().parent
