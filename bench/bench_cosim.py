@@ -1,7 +1,9 @@
 """Closed-loop speed per backend: steps per second of the whole agent (five decoders)
 in the two-room workspace, with cycles per step and the simulator's raw cycle rate of
 the same coprocessor design beside them (the limit), each the median of three runs
-(amaranth: one). Prints its figures; docs/results.md records them.
+(amaranth: one). The last column is that limit as steps per second: the raw
+decoding rate over the cycles a step takes, what the simulator alone allows with no
+firmware, world or bus model at all. Prints its figures; docs/results.md records them.
 
     python bench/bench_cosim.py [--steps 300]
 """
@@ -46,7 +48,8 @@ def main():
         plan = [("model", None), ("amaranth", 30), ("icarus", args.steps),
                 ("verilator", args.steps)]
         print(f"{'backend':10s} {'steps':>6s} {'steps/s':>9s} {'cycles/step':>12s} "
-              f"{'bus/step':>9s} {'raw idle cyc/s':>15s} {'raw decoding cyc/s':>19s}")
+              f"{'bus/step':>9s} {'raw idle cyc/s':>15s} {'raw decoding cyc/s':>19s} "
+              f"{'sim-only steps/s':>17s}")
         for backend, steps in plan:
             # The median of three runs (the machine's speed varies from run to run).
             runs = [run("two_rooms", backend, seed=1, checkpoint=ckpt, steps=steps,
@@ -55,11 +58,14 @@ def main():
             s = sorted(runs, key=lambda r: r["steps_per_s"])[len(runs) // 2]
             rate = raw_rate(backend, shapes, Path(tmp) / "r") \
                 if backend in ("icarus", "verilator") else {}
+            limit = rate["decoding_cycles_per_s"] / s["cycles_per_step"] if rate \
+                else float("nan")
             print(f"{backend:10s} {s['steps']:>6d} {s['steps_per_s']:>9.1f} "
                   f"{s.get('cycles_per_step', float('nan')):>12.1f} "
                   f"{s['bus_accesses_per_step']:>9.1f} "
                   f"{rate.get('idle_cycles_per_s', float('nan')):>15,.0f} "
-                  f"{rate.get('decoding_cycles_per_s', float('nan')):>19,.0f}", flush=True)
+                  f"{rate.get('decoding_cycles_per_s', float('nan')):>19,.0f} "
+                  f"{limit:>17,.0f}", flush=True)
     return 0
 
 

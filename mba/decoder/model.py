@@ -29,7 +29,7 @@ OKAY = 0
 SLVERR = 2
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class DecodeResult:
     """What one decode reports.
 
@@ -204,9 +204,9 @@ class ArmDecoderModel:
             if len(raw) != p.dims:
                 raise ValueError(f"decode needs {p.dims} raw inputs, got {len(raw)}")
             self.raw = [_sext(int(x), RAW_BITS) for x in raw]
-        fc, cw = p.centre_frac, p.cw
-        s = [normalise(self.raw[i], self.norm_offset[i], self.norm_scale[i], p.width) << fc
-             for i in range(p.dims)]
+        fc, cw, width = p.centre_frac, p.cw, p.width
+        s = [normalise(x, off, k, width) << fc
+             for x, off, k in zip(self.raw, self.norm_offset, self.norm_scale)]
 
         top = self._top
         c, t, pr, valid = self.c, self.t, self.pr, self.valid
@@ -271,7 +271,8 @@ class ArmDecoderModel:
                     pr[j] = prj - ((prj - self.pr_min) >> e)
             # Eq. (3), once per decode in which step 4 ran.
             self.t_ini = self.t_ini - ((self.t_ini - self.t_min) >> g)
-            result_active = tuple(j for j in act if j != pruned)
+            result_active = tuple(act) if pruned is None else \
+                tuple(j for j in act if j != pruned)
             updated = n_act
         self.decodes = (self.decodes + 1) & 0xFFFFFFFF
         self.last = DecodeResult(result_active, created, pruned, full, used,

@@ -98,8 +98,11 @@ class ArmDecoderDriver:
         self._ctrl = 0
         # What every decode uses, looked up once.
         m = self.map
-        self._f_full, self._f_used = m["STATUS"].field("FULL"), m["STATUS"].field("USED")
-        self._f_created, self._f_pruned = m["EVENTS"].field("CREATED"), m["EVENTS"].field("PRUNED")
+        # (shift, mask) of the unsigned fields read after every decode
+        self._f_full, self._f_used, self._f_created, self._f_pruned = (
+            (f.lsb, (1 << f.width) - 1) for f in (
+                m["STATUS"].field("FULL"), m["STATUS"].field("USED"),
+                m["EVENTS"].field("CREATED"), m["EVENTS"].field("PRUNED")))
         self._input_addrs = [self._a[f"INPUT{k}"] for k in range(p.input_words)]
         self._decode_tail = [("wait",), ("r", self._a["STATUS"]), ("r", self._a["EVENTS"]),
                              ("r", self._a["ACTIVE0"])]
@@ -168,17 +171,15 @@ class ArmDecoderDriver:
 
         ``active`` is returned sorted ascending (the register order is bank-major).
         """
-        p = self.params
-        if len(raw) != p.dims:
-            raise MbaError(f"a decode needs {p.dims} raw inputs, got {len(raw)}")
-        lim = 1 << 15
-        for x in raw:
-            if not -lim <= x < lim:
-                raise MbaError(f"raw input {x} does not fit 16 signed bits")
-        ops = []
-        for k, addr in enumerate(self._input_addrs):
-            hi = raw[2 * k + 1] & 0xFFFF if 2 * k + 1 < p.dims else 0
-            ops.append(("w", addr, (raw[2 * k] & 0xFFFF) | (hi << 16)))
+        n = self.params.dims
+        if len(raw) != n:
+            raise MbaError(f"a decode needs {n} raw inputs, got {len(raw)}")
+        if min(raw) < -0x8000 or max(raw) > 0x7FFF:
+            bad = next(x for x in raw if not -0x8000 <= x <= 0x7FFF)
+            raise MbaError(f"raw input {bad} does not fit 16 signed bits")
+        ops = [("w", addr, (raw[2 * k] & 0xFFFF)
+                | ((raw[2 * k + 1] & 0xFFFF) << 16 if 2 * k + 1 < n else 0))
+               for k, addr in enumerate(self._input_addrs)]
         if not self._ctrl & self._autostart_mask:
             ops.append(("w", self._a["CTRL"], self._ctrl | self._start))
         # One visit to the bus: the inputs, the wait, and what a decode mostly reports
@@ -202,23 +203,29 @@ class ArmDecoderDriver:
 
     def _outcome(self, status, events, active0):
         """A :class:`DecodeResult` from STATUS, EVENTS and ACTIVE0 (and ACTIVE1.. as needed)."""
-        active = []
-        w, k = active0, 0
-        while True:
-            for idx in (w & 0xFFFF, w >> 16):
-                if idx == INDEX_NONE:
+        lo, hi = active0 & 0xFFFF, active0 >> 16
+        if lo == INDEX_NONE:
+            active = ()
+        elif hi == INDEX_NONE:
+            active = (lo,)
+        else:
+            active = [lo, hi]
+            for k in range(1, self.params.active_words):
+                w = self.read(f"ACTIVE{k}")
+                lo, hi = w & 0xFFFF, w >> 16
+                if lo == INDEX_NONE:
                     break
-                active.append(idx)
-            else:
-                k += 1
-                if k < self.params.active_words:
-                    w = self.read(f"ACTIVE{k}")
-                    continue
-            break
-        created, pruned = self._f_created.get(events), self._f_pruned.get(events)
-        return DecodeResult(tuple(sorted(active)), None if created == INDEX_NONE else created,
+                active.append(lo)
+                if hi == INDEX_NONE:
+                    break
+                active.append(hi)
+            active = tuple(sorted(active))
+        (sc, mc), (sp, mp) = self._f_created, self._f_pruned
+        (sf, mf), (su, mu) = self._f_full, self._f_used
+        created, pruned = (events >> sc) & mc, (events >> sp) & mp
+        return DecodeResult(active, None if created == INDEX_NONE else created,
                             None if pruned == INDEX_NONE else pruned,
-                            bool(self._f_full.get(status)), self._f_used.get(status), 0)
+                            bool((status >> sf) & mf), (status >> su) & mu, 0)
 
     # ------------------------------------------------------------- the neuron table
     def read_table(self):

@@ -156,6 +156,23 @@ class DecoderTestbench:
         return int(resp.resp)
 
 
+def _int_reader(handle):
+    """A function that reads ``handle`` as an unsigned integer.
+
+    ``int(handle.value)`` builds a ``LogicArray`` first (~1.8 us under Verilator);
+    the simulator object's own integer read takes ~0.1 us. It is cocotb's internal
+    ``_handle`` (cocotb is pinned): without it, or for a port wider than 32 bits
+    (``get_signal_val_long`` is 32-bit), the public path. The ports read here are
+    registers driven from reset, never X (the public path would raise on X).
+    """
+    sim = getattr(handle, "_handle", None)
+    fast = getattr(sim, "get_signal_val_long", None)
+    if fast is None or len(handle) > 32:
+        return lambda: int(handle.value)
+    mask = (1 << len(handle)) - 1
+    return lambda: fast() & mask
+
+
 class RegisterManager:
     """The closed loop's manager: one awaited edge per transaction (module docstring).
 
@@ -175,6 +192,8 @@ class RegisterManager:
         self._bvalid, self._bresp = getattr(dut, pre + "bvalid"), getattr(dut, pre + "bresp")
         self._rvalid, self._rresp = getattr(dut, pre + "rvalid"), getattr(dut, pre + "rresp")
         self._rdata = getattr(dut, pre + "rdata")
+        self._get_rdata, self._get_rresp, self._get_bresp = (
+            _int_reader(h) for h in (self._rdata, self._rresp, self._bresp))
         # Responses are taken in the cycle they appear.
         getattr(dut, pre + "bready").value = 1
         getattr(dut, pre + "rready").value = 1
@@ -189,7 +208,7 @@ class RegisterManager:
         self._arvalid.value = 1
         await self._r_edge
         self._arvalid.value = 0
-        return int(self._rdata.value), int(self._rresp.value)
+        return self._get_rdata(), self._get_rresp()
 
     async def write(self, addr, data, strb=0xF):
         """``resp`` of one write."""
@@ -201,7 +220,7 @@ class RegisterManager:
         await self._b_edge
         self._awvalid.value = 0
         self._wvalid.value = 0
-        return int(self._bresp.value)
+        return self._get_bresp()
 
     async def wait_idle(self):
         """Return once BUSY is low: one edge to wait on, never a poll."""

@@ -25,6 +25,7 @@ from pathlib import Path
 
 from ..errors import MbaError
 from ..fileio import atomic_write_text
+from ..firmware.driver import run_ops
 
 __all__ = ["BACKENDS", "run", "run_with_agent", "DecoderDigest"]
 
@@ -162,7 +163,6 @@ class CountingBus:
         self.bus.wait_idle()
 
     def batch(self, ops):
-        from ..firmware.driver import run_ops
         self.accesses += sum(op[0] != "wait" for op in ops)
         return run_ops(self.bus, ops)
 
