@@ -82,3 +82,21 @@ def test_same_seed_same_trace_other_seed_other_trace():
     b = trace(make_agent("model", SMALL)).trace
     c = trace(make_agent("model", SMALL.with_seed(6))).trace
     assert a == b and a != c
+
+
+def test_a_batch_one_by_one_equals_the_bus_calls():
+    """run_ops on a bus without ``batch`` performs each operation in order; an unknown
+    operation raises ValueError."""
+    import pytest
+
+    from mba.decoder.regmap import register_map
+    from mba.firmware.driver import run_ops
+
+    m = ArmDecoderModel()
+    rm = register_map(m.params)
+    ops = [("w", rm.addr("T_MIN"), 7), ("wait",), ("r", rm.addr("T_MIN")),
+           ("w", rm.addr("T_MIN"), 9, 0b0001), ("r", 0xFFC)]
+    assert run_ops(m, ops) == [0, None, (7, 0), 2, (0, 2)]
+    assert m.read(rm.addr("T_MIN")) == (7, 0)      # the strobed write got SLVERR
+    with pytest.raises(ValueError, match="unknown bus operation"):
+        run_ops(m, [("x", 0)])

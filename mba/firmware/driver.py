@@ -25,7 +25,25 @@ from ..decoder.params import INDEX_NONE, DecoderParams, normaliser_scale
 from ..decoder.regmap import ID_VALUE, register_map
 from ..errors import MbaError
 
-__all__ = ["ArmDecoderDriver", "BusError", "Neuron", "run_ops"]
+__all__ = ["ArmDecoderDriver", "BusError", "Neuron", "bus_operation", "run_ops"]
+
+
+def bus_operation(bus, op):
+    """Call ``bus`` for one operation of a batch and return what the call returns.
+
+    ``op`` is ``("r", addr)`` (a read: ``(data, resp)``), ``("w", addr, data)`` or
+    ``("w", addr, data, strb)`` (a write: ``resp``), or ``("wait",)`` (wait until
+    idle: None). On a coroutine manager (``mba.rtlsim.testbench``) the call returns
+    a coroutine, which the caller awaits.
+    """
+    kind = op[0]
+    if kind == "r":
+        return bus.read(op[1])
+    if kind == "w":
+        return bus.write(*op[1:])
+    if kind == "wait":
+        return bus.wait_idle()
+    raise ValueError(f"unknown bus operation {op!r}")
 
 
 def run_ops(bus, ops):
@@ -33,17 +51,7 @@ def run_ops(bus, ops):
     batch = getattr(bus, "batch", None)
     if batch is not None:
         return batch(ops)
-    out = []
-    for op in ops:
-        if op[0] == "r":
-            out.append(bus.read(op[1]))
-        elif op[0] == "w":
-            out.append(bus.write(op[1], op[2]))
-        elif op[0] == "wait":
-            out.append(bus.wait_idle())
-        else:
-            raise ValueError(f"unknown bus operation {op!r}")
-    return out
+    return [bus_operation(bus, op) for op in ops]
 
 
 class BusError(RuntimeError):

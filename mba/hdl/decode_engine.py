@@ -13,10 +13,9 @@ from amaranth import *
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-from ..decoder.params import PR_BITS, RAW_BITS, SCALE_BITS, SHIFT_BITS, DecoderParams
+from ..decoder.params import RAW_BITS, SCALE_BITS, DecoderParams
 from .control import ControlUnit, Phase
-from .memory import NeuronLayout
-from .neuron_unit import NeuronUnit
+from .neuron_unit import NeuronUnit, shared_members
 from .normaliser import Normaliser
 
 __all__ = ["EngineSignature", "DecodeEngine", "cycle_bits"]
@@ -40,9 +39,7 @@ class EngineSignature(wiring.Signature):
         if not isinstance(params, DecoderParams):
             raise TypeError(f"params must be a DecoderParams, not {params!r}")
         self.params = p = params
-        n, L, ib = p.dims, p.lanes, p.index_bits
-        aw = max(1, (p.depth - 1).bit_length())
-        layout = NeuronLayout(p)
+        n = p.dims
         super().__init__({
             # phase strobes
             "busy": Out(1),          # not IDLE
@@ -52,44 +49,12 @@ class EngineSignature(wiring.Signature):
             "writing": Out(1),       # DECIDE or UPDATE: the active list is written
             "finish": Out(1),        # last cycle of a decode: DONE, CYCLES, DECODES
             "cycles": Out(cycle_bits(p)),
-            # memory: port A address, port B address and write
-            "rd_addr": Out(aw).array(L),
-            "wr_addr": Out(aw).array(L),
-            "wr_data": Out(layout).array(L),
-            "wr_en": Out(1).array(L),
-            # eq. (3) and H
-            "t_ini_we": Out(1),
-            "t_ini_new": Out(unsigned(p.tw)),
-            "rows_we": Out(1),
-            "rows_new": Out(range(p.depth + 1)),
-            # the decoder's pruning unit
-            "prune_step": Out(1),
-            "cand_pr": Out(PR_BITS),
-            # results
-            "create": Out(1),
-            "res_used": Out(ib + 1),
-            "res_full": Out(1),
-            "res_pruned_idx": Out(ib),
-            "res_created_idx": Out(ib),
-            "set_pruned": Out(1),
-            "append": Out(1),
-            "append_idx": Out(ib),
-            "out_count": Out(ib + 1),
-            "count_next": Out(ib + 1),
-            # from the decoder
+            # the normaliser's inputs: the decoder's INPUT and NORM_* registers
             "raw": In(signed(RAW_BITS)).array(n),
             "offset": In(signed(RAW_BITS)).array(n),
             "scale": In(unsigned(SCALE_BITS)).array(n),
-            "t_ini": In(unsigned(p.tw)),
-            "t_min": In(unsigned(p.tw)),
-            "pr_min": In(unsigned(PR_BITS)),
-            "alpha_shift": In(SHIFT_BITS),
-            "gamma_shift": In(SHIFT_BITS),
-            "eta_shift": In(SHIFT_BITS),
-            "prune_at": In(16),
-            "rows": In(range(p.depth + 1)),
-            "rd_data": In(layout).array(L),
-            "prune": In(1),
+            # passed through between the decoder and the neuron unit
+            **shared_members(p),
         })
 
 
@@ -136,11 +101,6 @@ class DecodeEngine(wiring.Component):
             ctl.start.eq(self.start), ctl.clear.eq(self.clear),
             nu.phase.eq(phase), nu.k.eq(ctl.k), nu.scan_end.eq(ctl.scan_end),
             ctl.create.eq(nu.create), ctl.updates.eq(nu.updates), ctl.rows.eq(port.rows),
-            nu.rows.eq(port.rows),
-            nu.t_ini.eq(port.t_ini), nu.t_min.eq(port.t_min), nu.pr_min.eq(port.pr_min),
-            nu.alpha_shift.eq(port.alpha_shift), nu.gamma_shift.eq(port.gamma_shift),
-            nu.eta_shift.eq(port.eta_shift), nu.prune_at.eq(port.prune_at),
-            nu.prune.eq(port.prune),
             port.busy.eq(ctl.busy),
             port.clearing.eq(phase == Phase.CLEAR),
             port.norm.eq(phase == Phase.NORM),
@@ -148,23 +108,12 @@ class DecodeEngine(wiring.Component):
             port.writing.eq((phase == Phase.DECIDE) | (phase == Phase.UPDATE)),
             port.finish.eq(ctl.finish),
             port.cycles.eq(ctl.cycles),
-            port.t_ini_we.eq(nu.t_ini_we), port.t_ini_new.eq(nu.t_ini_new),
-            port.rows_we.eq(nu.rows_we), port.rows_new.eq(nu.rows_new),
-            port.prune_step.eq(nu.prune_step), port.cand_pr.eq(nu.cand_pr),
-            port.create.eq(nu.create),
-            port.res_used.eq(nu.res_used), port.res_full.eq(nu.res_full),
-            port.res_pruned_idx.eq(nu.res_pruned_idx),
-            port.res_created_idx.eq(nu.res_created_idx),
-            port.set_pruned.eq(nu.set_pruned),
-            port.append.eq(nu.append), port.append_idx.eq(nu.append_idx),
-            port.out_count.eq(nu.out_count), port.count_next.eq(nu.count_next),
         ]
-        for l in range(p.lanes):
-            m.d.comb += [
-                port.rd_addr[l].eq(nu.rd_addr[l]), port.wr_addr[l].eq(nu.wr_addr[l]),
-                port.wr_data[l].eq(nu.wr_data[l]), port.wr_en[l].eq(nu.wr_en[l]),
-                nu.rd_data[l].eq(port.rd_data[l]),
-            ]
+        for name, member in shared_members(p).items():
+            outer, inner = getattr(port, name), getattr(nu, name)
+            pairs = zip(outer, inner) if member.dimensions else [(outer, inner)]
+            for x, y in pairs:
+                m.d.comb += x.eq(y) if member.flow == wiring.Out else y.eq(x)
         for i in range(n):
             m.d.comb += [norm.raw[i].eq(port.raw[i]), norm.offset[i].eq(port.offset[i]),
                          norm.scale[i].eq(port.scale[i]), nu.s[i].eq(norm.s[i])]

@@ -28,7 +28,8 @@ from .distance import ManhattanDistance
 from .memory import NeuronLayout
 from .threshold_update import ThresholdUpdate
 
-__all__ = ["NeuronUnit"]
+__all__ = ["NeuronUnit", "learning_members", "memory_members", "decision_members",
+           "shared_members"]
 
 
 def _first(m, bits, name):
@@ -71,6 +72,78 @@ def _argmin(m, keys, enables, name):
     return items[0]
 
 
+def learning_members(params):
+    """The decoder's learning registers, which the neuron unit reads (``In``)."""
+    p = params
+    return {
+        "t_ini": In(unsigned(p.tw)),
+        "t_min": In(unsigned(p.tw)),
+        "pr_min": In(unsigned(PR_BITS)),
+        "alpha_shift": In(SHIFT_BITS),
+        "gamma_shift": In(SHIFT_BITS),
+        "eta_shift": In(SHIFT_BITS),
+        "prune_at": In(16),
+    }
+
+
+def memory_members(params):
+    """The neuron unit's side of the neuron memory, one of each per bank: port A's
+    address and read data, port B's address, write word and enable."""
+    p = params
+    aw = max(1, (p.depth - 1).bit_length())
+    layout = NeuronLayout(p)
+    return {
+        "rd_addr": Out(aw).array(p.lanes),
+        "rd_data": In(layout).array(p.lanes),
+        "wr_addr": Out(aw).array(p.lanes),
+        "wr_data": Out(layout).array(p.lanes),
+        "wr_en": Out(1).array(p.lanes),
+    }
+
+
+def decision_members(params):
+    """What a decode decides and the decoder stores: H, eq. (3), the pruning
+    handshake and the results (valid in DECIDE unless said), and the active list."""
+    p = params
+    ib = p.index_bits
+    return {
+        # words per bank that SCAN reads, ceil(H/L) (the decoder's H); in DECIDE,
+        # rows_new is stored when rows_we (a create past the scanned words)
+        "rows": In(range(p.depth + 1)),
+        "rows_we": Out(1),
+        "rows_new": Out(range(p.depth + 1)),
+        "create": Out(1),
+        # T_ini after eq. (3), to be stored when t_ini_we
+        "t_ini_new": Out(unsigned(p.tw)),
+        "t_ini_we": Out(1),
+        # the decoder's pruning unit: in DECIDE, step its LFSR (prune_step) and
+        # prune = rnd() > cand_pr
+        "prune_step": Out(1),
+        "cand_pr": Out(PR_BITS),
+        "prune": In(1),
+        # results, to the decoder's registers: used, full, pruned_idx and (when
+        # create) created_idx; set_pruned: the pruned neuron is written
+        "res_used": Out(ib + 1),
+        "res_full": Out(1),
+        "res_pruned_idx": Out(ib),
+        "res_created_idx": Out(ib),
+        "set_pruned": Out(1),
+        # the active list: append append_idx at entry out_count (two per ACTIVE
+        # word); count_next is the count after this cycle
+        "append": Out(1),
+        "append_idx": Out(ib),
+        "out_count": Out(ib + 1),
+        "count_next": Out(ib + 1),
+    }
+
+
+def shared_members(params):
+    """The members that the neuron unit and the decode engine's port share: the engine
+    passes them through between the unit and the decoder it serves."""
+    return {**learning_members(params), **memory_members(params),
+            **decision_members(params)}
+
+
 class NeuronUnit(wiring.Component):
     """Datapath of one ARM decoder.
 
@@ -83,8 +156,6 @@ class NeuronUnit(wiring.Component):
         if not isinstance(params, DecoderParams):
             raise TypeError(f"params must be a DecoderParams, not {params!r}")
         self.params = p = params
-        layout = NeuronLayout(p)
-        aw = max(1, (p.depth - 1).bit_length())
         kw = max((p.depth + 1).bit_length(), p.index_bits + 1)
         ib = p.index_bits
         super().__init__({
@@ -92,54 +163,15 @@ class NeuronUnit(wiring.Component):
             "phase": In(3),
             "k": In(kw),
             "scan_end": In(1),
-            # words per bank that SCAN reads, ceil(H/L) (the decoder's H); in DECIDE,
-            # rows_new is stored when rows_we (a create past the scanned words)
-            "rows": In(range(p.depth + 1)),
-            "rows_we": Out(1),
-            "rows_new": Out(range(p.depth + 1)),
-            # inputs and learning registers
+            # the normalised inputs
             "s": In(unsigned(p.width)).array(p.dims),
-            "t_ini": In(unsigned(p.tw)),
-            "t_min": In(unsigned(p.tw)),
-            "pr_min": In(unsigned(PR_BITS)),
-            "alpha_shift": In(SHIFT_BITS),
-            "gamma_shift": In(SHIFT_BITS),
-            "eta_shift": In(SHIFT_BITS),
-            "prune_at": In(16),
             # shared multipliers
             "mul_a": Out(signed(p.cw + 1)).array(p.dims),
             "mul_b": Out(signed(p.tw + 1)).array(p.dims),
             "product": In(signed(p.cw + p.tw + 2)).array(p.dims),
-            # memory unit
-            "rd_addr": Out(aw).array(p.lanes),
-            "rd_data": In(layout).array(p.lanes),
-            "wr_addr": Out(aw).array(p.lanes),
-            "wr_data": Out(layout).array(p.lanes),
-            "wr_en": Out(1).array(p.lanes),
-            # to the control unit (valid in DECIDE)
-            "create": Out(1),
+            # to the control unit (valid in DECIDE), beside decision_members' create
             "updates": Out(ib + 1),
-            # T_ini after eq. (3), to be stored when t_ini_we
-            "t_ini_new": Out(unsigned(p.tw)),
-            "t_ini_we": Out(1),
-            # the decoder's pruning unit: in DECIDE, step its LFSR (prune_step) and
-            # prune = rnd() > cand_pr
-            "prune_step": Out(1),
-            "cand_pr": Out(PR_BITS),
-            "prune": In(1),
-            # results, to the decoder's registers: in DECIDE, used, full, pruned_idx
-            # and (when create) created_idx; set_pruned: the pruned neuron is written
-            "res_used": Out(ib + 1),
-            "res_full": Out(1),
-            "res_pruned_idx": Out(ib),
-            "res_created_idx": Out(ib),
-            "set_pruned": Out(1),
-            # the active list: append append_idx at entry out_count (two per ACTIVE
-            # word); count_next is the count after this cycle
-            "append": Out(1),
-            "append_idx": Out(ib),
-            "out_count": Out(ib + 1),
-            "count_next": Out(ib + 1),
+            **shared_members(p),
         })
 
     def elaborate(self, platform):

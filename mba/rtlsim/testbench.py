@@ -28,6 +28,8 @@ from cocotb.triggers import FallingEdge, RisingEdge, Timer
 from cocotbext.axi import AxiLiteBus, AxiLiteMaster
 from greenlet import getcurrent, greenlet
 
+from ..firmware.driver import bus_operation
+
 # cocotbext-axi 0.1.28 still calls setimmediatevalue, deprecated in cocotb 2.
 warnings.filterwarnings("ignore", category=DeprecationWarning, module=r"cocotbext\.axi")
 
@@ -72,17 +74,8 @@ async def _wait_not_busy(busy, falling, clock_edge):
 
 
 async def _run_ops(manager, ops):
-    out = []
-    for op in ops:
-        if op[0] == "r":
-            out.append(await manager.read(op[1]))
-        elif op[0] == "w":
-            out.append(await manager.write(*op[1:]))
-        elif op[0] == "wait":
-            out.append(await manager.wait_idle())
-        else:
-            raise ValueError(f"unknown bus operation {op!r}")
-    return out
+    """The driver's batch (:func:`~mba.firmware.driver.run_ops`) on a coroutine manager."""
+    return [await bus_operation(manager, op) for op in ops]
 
 
 class DecoderTestbench:
