@@ -17,9 +17,9 @@ from amaranth import *
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-from .bus import AxiLiteSignature, AxiLiteSlave, RegisterBusSignature
+from .bus import AxiLiteSignature, AxiLiteSlave
 from .decode_engine import DecodeEngine
-from .decoder_state import ADDR_WIDTH, DecoderState, check_params as _check
+from .decoder_state import ADDR_WIDTH, DecoderState, check_params as _check, core_members
 from ..decoder.regmap import register_map
 
 __all__ = ["ArmDecoder", "DecoderCore", "ADDR_WIDTH"]
@@ -86,12 +86,7 @@ class DecoderCore(wiring.Component):
     def __init__(self, params=None, *, learning=None):
         self.params, self.learning = _check(params, learning)
         self.regmap = register_map(self.params)
-        super().__init__({
-            "bus": In(RegisterBusSignature(ADDR_WIDTH)),
-            "start": In(1),
-            "irq": Out(1),
-            "busy": Out(1),
-        })
+        super().__init__(core_members())
 
     def elaborate(self, platform):
         m = Module()

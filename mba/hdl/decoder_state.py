@@ -32,7 +32,7 @@ from .decode_engine import EngineSignature, cycle_bits
 from .memory import NeuronLayout, NeuronMemory
 from .pruning import Pruning
 
-__all__ = ["DecoderState", "ADDR_WIDTH", "check_params"]
+__all__ = ["DecoderState", "ADDR_WIDTH", "check_params", "core_members"]
 
 #: Byte-address bits of one decoder's window.
 ADDR_WIDTH = (WINDOW_BYTES - 1).bit_length()
@@ -47,6 +47,18 @@ def check_params(params, learning):
     if learning is not None and not isinstance(learning, LearningParams):
         raise TypeError(f"learning must be a LearningParams, not {learning!r}")
     return params, learning or LearningParams()
+
+
+def core_members():
+    """A decoder's ports towards the CPU's side: the internal register bus, START (the
+    coprocessor's START register), irq and busy. :class:`~.decoder.DecoderCore` has
+    these; :class:`DecoderState` has them and its side of the decode engine."""
+    return {
+        "bus": In(RegisterBusSignature(ADDR_WIDTH)),
+        "start": In(1),
+        "irq": Out(1),
+        "busy": Out(1),
+    }
 
 
 class DecoderState(wiring.Component):
@@ -90,10 +102,7 @@ class DecoderState(wiring.Component):
         self.shared = shared
         self.regmap = register_map(self.params)
         super().__init__({
-            "bus": In(RegisterBusSignature(ADDR_WIDTH)),
-            "start": In(1),
-            "irq": Out(1),
-            "busy": Out(1),
+            **core_members(),
             "engine": In(EngineSignature(self.params)),
             "req_start": Out(1),
             "req_clear": Out(1),
