@@ -429,7 +429,7 @@ def test_the_default_coprocessor_against_the_goal(tmp_path):
     assert rep["lut_levels"] <= GOAL["lut_levels"]
     assert rep["muxf"] == 0 and rep["carry"] > 0
     # The LUT goal, and a guard against regressions of the figure in docs/fpga.md
-    # (5,067 LUTs, 23.6%).
+    # (5,132 LUTs, 23.9%).
     assert rep["luts"] <= 5200
     goal = rep.goal()
     assert all(met for _, _, met in goal.values()), goal

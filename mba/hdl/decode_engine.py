@@ -48,6 +48,7 @@ class EngineSignature(wiring.Signature):
             "decide": Out(1),        # DECIDE: the res_* values are stored
             "writing": Out(1),       # DECIDE or UPDATE: the active list is written
             "finish": Out(1),        # last cycle of a decode: DONE, CYCLES, DECODES
+            # the decode's cycle count, valid with finish (zero before)
             "cycles": Out(cycle_bits(p)),
             # the normaliser's inputs: the decoder's INPUT and NORM_* registers
             "raw": In(signed(RAW_BITS)).array(n),
@@ -107,7 +108,9 @@ class DecodeEngine(wiring.Component):
             port.decide.eq(phase == Phase.DECIDE),
             port.writing.eq((phase == Phase.DECIDE) | (phase == Phase.UPDATE)),
             port.finish.eq(ctl.finish),
-            port.cycles.eq(ctl.cycles),
+            # valid with finish (when the decoders store it), zero before: the count
+            # changes every cycle and goes to every decoder
+            port.cycles.eq(Mux(ctl.finish, ctl.cycles, 0)),
         ]
         for name, member in shared_members(p).items():
             outer, inner = getattr(port, name), getattr(nu, name)

@@ -121,8 +121,9 @@ def decision_members(params):
         "prune_step": Out(1),
         "cand_pr": Out(PR_BITS),
         "prune": In(1),
-        # results, to the decoder's registers: used, full, pruned_idx and (when
-        # create) created_idx; set_pruned: the pruned neuron is written
+        # results, to the decoder's registers: used (zero outside DECIDE), full,
+        # pruned_idx and (when create) created_idx; set_pruned: the pruned neuron is
+        # written
         "res_used": Out(ib + 1),
         "res_full": Out(1),
         "res_pruned_idx": Out(ib),
@@ -296,8 +297,12 @@ class NeuronUnit(wiring.Component):
         m.d.comb += self.count_next.eq(Mux(phase == Phase.NORM, 0, out_count + append))
         m.d.sync += out_count.eq(self.count_next)
 
-        m.d.comb += [self.res_used.eq(used), self.res_full.eq(absorb),
+        m.d.comb += [self.res_full.eq(absorb),
                      self.res_pruned_idx.eq(cand_idx), self.res_created_idx.eq(free_idx)]
+        # used counts in every SCAN cycle; the decoders store it in DECIDE only, and
+        # zero before then keeps the count from reaching them at every step.
+        with m.If(phase == Phase.DECIDE):
+            m.d.comb += self.res_used.eq(used)
         with m.If(phase == Phase.DECIDE):
             m.d.sync += [prune.eq(prune_step & self.prune), pr_decay.eq(total >= 2)]
             with m.If(create):
@@ -345,8 +350,12 @@ class NeuronUnit(wiring.Component):
         u_idx = Signal(ib)
         m.d.comb += u_idx.eq(index(u_addr, u_lane))
 
+        # The stored word, zero outside UPDATE (the only phase that reads it): in SCAN
+        # port A reads a new word every cycle, and the update datapath and the write
+        # word would follow it for nothing (an event-driven simulator pays for each).
         old = Signal(NeuronLayout(p))
-        m.d.comb += old.eq(_pick([d.as_value() for d in self.rd_data], u_lane))
+        with m.If(phase == Phase.UPDATE):
+            m.d.comb += old.eq(_pick([d.as_value() for d in self.rd_data], u_lane))
         m.submodules.centre_update = cu = CentreUpdate(dims=n, cw=p.cw, tw=p.tw)
         m.submodules.threshold_update = tu = ThresholdUpdate(tw=p.tw)
         m.d.comb += [cu.s[i].eq(s_c[i]) for i in range(n)]
