@@ -121,3 +121,45 @@ def test_simulation_verilog_keeps_every_statement(verilog, tmp_path):
     sim_v.write_text(sim)
     subprocess.run(["iverilog", "-g2005", "-o", str(tmp_path / "s.vvp"), str(sim_v)],
                    check=True)
+
+
+def test_gated_clocked_processes_for_icarus(verilog, tmp_path):
+    """For Icarus each merged clocked process assigns only after one of its right-hand
+    sides changed: the same assignments, behind one flag per module and clock that a
+    process sensitive to exactly those right-hand sides sets."""
+    from mba.hdl.verilog import merge_clocked_assignments, simulation_verilog
+    text = verilog.read_text()
+    plain = merge_clocked_assignments(text)
+    gated = merge_clocked_assignments(text, gated=True)
+    flag = re.compile(r"\\mba\$next_changed\$\w+ ")
+
+    def statements(t):
+        return sorted(line.strip() for line in t.splitlines()
+                      if " <= " in line and not flag.search(line))
+
+    assert statements(gated) == statements(plain)
+    checked = 0
+    for chunk in re.split(r"(?m)^(?=module )", gated):
+        procs = re.findall(r"(?ms)^  always @\(posedge (\w+)\)\n    if \((\S+ )\) begin\n"
+                           r"      \2= 1'h0;\n(.*?)    end\n", chunk)
+        setters = dict((m[1], m[0]) for m in re.findall(
+            r"(?m)^  always @\((.*)\) (\\mba\$next_changed\$\w+ )= 1'h1;$", chunk))
+        assert len(procs) == len(setters)
+        for _clk, fl, body in procs:
+            rhs = [line.split(" <= ")[1].rstrip(";").strip() for line in body.splitlines()]
+            assert [e.strip() for e in setters[fl].split(" or ")] == rhs
+            checked += 1
+    begins = lambda t: len(re.findall(r"always @\(posedge \w+\) begin", t))  # noqa: E731
+    assert checked == begins(plain) - begins(text) > 0       # every merged process
+    assert simulation_verilog(text) == procedural_part_assignments_of(plain)
+    with pytest.raises(ValueError, match="simulator must be"):
+        simulation_verilog(text, simulator="xcelium")
+    gated_v = tmp_path / "gated.v"
+    gated_v.write_text(simulation_verilog(text, simulator="icarus"))
+    subprocess.run(["iverilog", "-g2005", "-o", str(tmp_path / "g.vvp"), str(gated_v)],
+                   check=True)
+
+
+def procedural_part_assignments_of(text):
+    from mba.hdl.verilog import procedural_part_assignments
+    return procedural_part_assignments(text)

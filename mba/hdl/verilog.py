@@ -17,11 +17,15 @@ __all__ = ["decoder_verilog", "write_verilog", "coprocessor_verilog", "write_cop
 _FF = re.compile(r"^  always @\(posedge (\w+)\)\n(    [^\n;]+ <= [^\n;]+;\n)", re.M)
 
 
-def simulation_verilog(text):
+def simulation_verilog(text, *, simulator="verilator"):
     """Amaranth's Verilog as the simulators run it: the same circuit, written the way an
     event-driven simulator evaluates cheaply (:func:`merge_clocked_assignments`,
-    :func:`procedural_part_assignments`)."""
-    return procedural_part_assignments(merge_clocked_assignments(text))
+    :func:`procedural_part_assignments`); for ``simulator="icarus"`` the merged
+    processes are also gated (``merge_clocked_assignments(..., gated=True)``)."""
+    if simulator not in ("icarus", "verilator"):
+        raise ValueError(f"simulator must be 'icarus' or 'verilator', not {simulator!r}")
+    return procedural_part_assignments(
+        merge_clocked_assignments(text, gated=simulator == "icarus"))
 
 
 _PART = re.compile(r"^  assign (\\?\S+) ?\[(\d+)(?::(\d+))?\] = ([^\n;]+);\n", re.M)
@@ -77,7 +81,7 @@ def procedural_part_assignments(text):
     return "".join(out)
 
 
-def merge_clocked_assignments(text):
+def merge_clocked_assignments(text, *, gated=False):
     """The same design with each module's one-assignment clocked processes merged into
     one process per clock (at the end of the module).
 
@@ -87,6 +91,14 @@ def merge_clocked_assignments(text):
     times faster merged). Non-blocking assignments to distinct registers in one process
     are the same circuit as in many, so nothing else changes; processes with more than
     one statement (memory ports) are left alone.
+
+    ``gated``: the merged process does its assignments only when one of their right-hand
+    sides has changed since its last edge (a flag that a process sensitive to them
+    sets), since otherwise every register already holds its next value. Right-hand
+    sides change after an edge (registers update in the NBA region) or from the
+    testbench between edges, never in the active region of an edge, so the edge sees
+    the flag of every change before it. Icarus then loads one flag per module and edge
+    instead of every register's next value.
     """
     out = []
     for chunk in re.split(r"(?m)^(?=module )", text):
@@ -97,13 +109,24 @@ def merge_clocked_assignments(text):
         body = _FF.sub(take, chunk)
         if ffs:
             end = body.rindex("endmodule")
-            merged = "".join(
-                f"  always @(posedge {clk}) begin\n"
-                + "".join(regs) + "  end\n"
-                for clk, regs in ffs.items())
+            merged = "".join(_merged_process(clk, regs, gated) for clk, regs in ffs.items())
             body = body[:end] + merged + body[end:]
         out.append(body)
     return "".join(out)
+
+
+def _merged_process(clk, regs, gated):
+    if not gated:
+        return f"  always @(posedge {clk}) begin\n" + "".join(regs) + "  end\n"
+    flag = f"\\mba$next_changed${clk} "      # an escaped name ends at white space
+    rhs = [r.split(" <= ", 1)[1].rstrip().rstrip(";").rstrip() for r in regs]
+    events = " or ".join(f"{r} " if r.startswith("\\") else r for r in rhs)
+    return (f"  reg {flag}= 1'h1;\n"
+            f"  always @({events}) {flag}= 1'h1;\n"
+            f"  always @(posedge {clk})\n"
+            f"    if ({flag}) begin\n"
+            f"      {flag}= 1'h0;\n"
+            + "".join("  " + r for r in regs) + "    end\n")
 
 
 

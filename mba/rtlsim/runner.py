@@ -116,7 +116,7 @@ def build(params, sim="icarus", *, build_root=None, waves=False, verilog_fn=None
     else:
         verilog_fn(src)
     # The same circuit, written so that an event-driven simulator evaluates it cheaply.
-    atomic_write_text(src, simulation_verilog(src.read_text()))
+    atomic_write_text(src, simulation_verilog(src.read_text(), simulator=sim))
     runner = _runner(sim)
     sources = [src]
     design = toplevel
