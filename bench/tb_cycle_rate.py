@@ -2,8 +2,10 @@
 
 Two figures: idle cycles per second (the clock alone, no Python activity), and cycles
 per second while every decoder of the coprocessor decodes back to back (started
-together through the global START register), each with its last neuron in use so that
-every decode scans the whole memory.
+together through the global START register), each over a full table: every neuron in
+use with its own centre, so that every decode scans the whole memory with a new word
+each cycle (an event-driven simulator pays for each change), and neuron 0 alone covers
+the input (one update a decode).
 """
 
 import json
@@ -13,6 +15,7 @@ import time
 import cocotb
 from cocotb.triggers import Timer
 
+from mba.decoder.params import PR_ONE
 from mba.decoder.regmap import register_map
 from mba.rtlsim.runner import params_from_env
 from mba.rtlsim.testbench import DecoderTestbench
@@ -29,12 +32,19 @@ async def cycle_rate(dut):
     k = int(os.environ.get("MBA_DECODERS", "5"))
     p = params_from_env()
     rm = register_map(p)
+    commit_next = rm["TABLE_CTRL"].pack(COMMIT=1, NEXT=1)
+    top = (1 << p.cw) - 1
     for d in range(k):
         base = d * 0x1000
-        for name, value in (("TABLE_INDEX", p.neurons - 1), ("TABLE_VALID", 1),
-                            ("TABLE_T", 0), ("TABLE_CTRL", 1)):
-            assert await tb.write_resp(base + rm.addr(name), value) == 0
-    # every decoder: a first input creates neuron 0; later inputs update it
+        assert await tb.write_resp(base + rm.addr("TABLE_INDEX"), 0) == 0
+        for j in range(p.neurons):
+            # neuron j at (j, j) in input units: only neuron 0 lies within T of S = 0
+            c = min(j << p.centre_frac, top)
+            for name, value in ([(f"TABLE_C{i}", c) for i in range(p.dims)]
+                                + [("TABLE_VALID", 1), ("TABLE_T", 1 << p.centre_frac),
+                                   ("TABLE_PR", PR_ONE), ("TABLE_CTRL", commit_next)]):
+                assert await tb.write_resp(base + rm.addr(name), value) == 0
+    # every decoder: the inputs stay 0, so each decode updates neuron 0
     busy_cycles, t = 0, time.perf_counter()
     for step in range(60):
         assert await tb.write_resp(0xF008, (1 << k) - 1) == 0
