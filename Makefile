@@ -40,6 +40,7 @@ test: install
 bench: install
 	$(BIN)/python bench/bench_decoder.py
 	$(BIN)/python bench/bench_world.py
+	$(BIN)/python bench/bench_cosim.py --steps 300
 
 clean:
 	rm -rf runs sim_build build .pytest_cache
