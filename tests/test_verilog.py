@@ -127,7 +127,8 @@ def test_gated_clocked_processes_for_icarus(verilog, tmp_path):
     """For Icarus each merged clocked process assigns only after one of its right-hand
     sides changed: the same assignments, behind one flag per module and clock that a
     process sensitive to exactly those right-hand sides sets."""
-    from mba.hdl.verilog import merge_clocked_assignments, simulation_verilog
+    from mba.hdl.verilog import (merge_clocked_assignments, procedural_part_assignments,
+                                 simulation_verilog)
     text = verilog.read_text()
     plain = merge_clocked_assignments(text)
     gated = merge_clocked_assignments(text, gated=True)
@@ -151,15 +152,10 @@ def test_gated_clocked_processes_for_icarus(verilog, tmp_path):
             checked += 1
     begins = lambda t: len(re.findall(r"always @\(posedge \w+\) begin", t))  # noqa: E731
     assert checked == begins(plain) - begins(text) > 0       # every merged process
-    assert simulation_verilog(text) == procedural_part_assignments_of(plain)
+    assert simulation_verilog(text) == procedural_part_assignments(plain)
     with pytest.raises(ValueError, match="simulator must be"):
         simulation_verilog(text, simulator="xcelium")
     gated_v = tmp_path / "gated.v"
     gated_v.write_text(simulation_verilog(text, simulator="icarus"))
     subprocess.run(["iverilog", "-g2005", "-o", str(tmp_path / "g.vvp"), str(gated_v)],
                    check=True)
-
-
-def procedural_part_assignments_of(text):
-    from mba.hdl.verilog import procedural_part_assignments
-    return procedural_part_assignments(text)
