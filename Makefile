@@ -34,7 +34,9 @@ run: install
 	test -f $(CKPT) || $(BIN)/mba train --scenario two_rooms --episodes 30 --seed 1 --out $(CKPT)
 	$(BIN)/mba run --scenario two_rooms --backend icarus --checkpoint $(CKPT) --out $(OUT)
 
+# The import-linter contracts of pyproject.toml (the layers) first, then every suite.
 test: install
+	$(BIN)/lint-imports --no-logo --no-cache
 	SIM=$(SIM) $(BIN)/python -m pytest -q -n 2
 
 bench: install
@@ -43,4 +45,4 @@ bench: install
 	$(BIN)/python bench/bench_cosim.py --steps 300
 
 clean:
-	rm -rf runs sim_build build .pytest_cache
+	rm -rf runs sim_build build .pytest_cache .import_linter_cache

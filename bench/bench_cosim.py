@@ -15,11 +15,12 @@ import tempfile
 import time
 from pathlib import Path
 
-from mba.hdl.verilog import write_coprocessor_verilog
-from mba.rtlsim import runner
-from mba.sim.loop import agent_shapes
-from mba.sim.run import agent_config, run
-from mba.sim.train import train
+from hdl.verilog import write_coprocessor_verilog
+from sim.cosim import runner
+from sim.loop import agent_shapes
+from sim.loop import agent_config
+from sim.run import run
+from sim.train import train
 
 HERE = Path(__file__).resolve().parent
 

@@ -10,10 +10,10 @@ import time
 
 import numpy as np
 
-from mba.decoder.model import ArmDecoderModel, decode_cycles
-from mba.decoder.params import DecoderParams, LearningParams
-from mba.firmware.driver import ArmDecoderDriver, Neuron
-from mba.hdl.sim_backend import AmaranthBus
+from hdl.contract.model import ArmDecoderModel, decode_cycles
+from hdl.contract.params import DecoderParams, LearningParams
+from firmware.driver import ArmDecoderDriver, Neuron
+from hdl.sim_backend import AmaranthBus
 
 
 def latency(neurons, lanes, full=True):

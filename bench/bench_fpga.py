@@ -16,10 +16,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from mba.decoder.model import decode_cycles          # noqa: E402
-from mba.decoder.params import DecoderParams         # noqa: E402
-from mba.hdl.synth import GOAL, XC2V2000, synthesise  # noqa: E402
-from mba.hdl.verilog import coprocessor_verilog, decoder_verilog  # noqa: E402
+from hdl.contract.model import decode_cycles          # noqa: E402
+from hdl.contract.params import DecoderParams         # noqa: E402
+from hdl.synth import GOAL, XC2V2000, synthesise  # noqa: E402
+from hdl.verilog import coprocessor_verilog, decoder_verilog  # noqa: E402
 
 NS = (32, 128, 512)
 LS = (1, 2, 4, 8)

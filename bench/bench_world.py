@@ -7,7 +7,7 @@ Usage::
 Prints three figures, each as wall-clock and as CPU-time rate (best of ``--repeat``
 runs; the CPU-time figure is the one to trust on a machine shared with other jobs):
 
-* ``world.step``: steps per second of :meth:`mba.sim.World.step` alone, driven by a
+* ``world.step``: steps per second of :meth:`sim.world.World.step` alone, driven by a
   precomputed random steering sequence (runs restart when they end), with the
   backward model on - the figure the co-simulation cares about; goal >= 20,000;
 * ``sensors``: the ray caster alone (8 URFs x 5 rays against the static edges);
@@ -25,8 +25,8 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from mba.sim import BUILTIN_SCENARIOS, ReferencePolicy, World  # noqa: E402
-from mba.sim.reference import run_reference  # noqa: E402
+from sim.world import BUILTIN_SCENARIOS, ReferencePolicy, World  # noqa: E402
+from sim.world.reference import run_reference  # noqa: E402
 
 GOAL = 20_000
 

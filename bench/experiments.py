@@ -19,8 +19,8 @@ import sys
 import time
 from pathlib import Path
 
-from mba.sim.run import run
-from mba.sim.train import train
+from sim.run import run
+from sim.train import train
 
 ROOT = Path(__file__).resolve().parents[1]
 #: scenario -> training episodes

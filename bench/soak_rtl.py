@@ -15,8 +15,8 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from mba.decoder.params import DecoderParams
-from mba.rtlsim import runner
+from hdl.contract.params import DecoderParams
+from sim.cosim import runner
 
 ROOT = Path(__file__).resolve().parents[1]
 SHAPES = [

@@ -15,10 +15,10 @@ import time
 import cocotb
 from cocotb.triggers import Timer
 
-from mba.decoder.params import PR_ONE
-from mba.decoder.regmap import register_map
-from mba.rtlsim.runner import params_from_env
-from mba.rtlsim.testbench import DecoderTestbench
+from hdl.contract.params import PR_ONE
+from hdl.contract.regmap import register_map
+from sim.cosim.runner import params_from_env
+from sim.cosim.testbench import DecoderTestbench
 
 
 @cocotb.test()

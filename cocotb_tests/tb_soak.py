@@ -13,10 +13,10 @@ import time
 
 import cocotb
 
-from mba.decoder_cases import cluster_stream, random_learning
-from mba.lockstep import EVENTS, Lockstep, Mismatch
-from mba.rtlsim.runner import params_from_env
-from mba.rtlsim.testbench import BlockingBus, DecoderTestbench, run_sync
+from sim.cosim.decoder_cases import cluster_stream, random_learning
+from sim.cosim.lockstep import EVENTS, Lockstep, Mismatch
+from sim.cosim.runner import params_from_env
+from sim.cosim.testbench import BlockingBus, DecoderTestbench, run_sync
 
 PARAMS = params_from_env()
 

@@ -11,9 +11,9 @@ from pathlib import Path
 
 import pytest
 
-from mba.decoder.params import DecoderParams
-from mba.rtlsim import runner
-from mba.tools import verilator_env
+from hdl.contract.params import DecoderParams
+from sim.cosim import runner
+from hdl.tools import verilator_env
 
 HERE = Path(__file__).resolve().parent
 SHAPES = {

@@ -9,10 +9,10 @@ from pathlib import Path
 import pytest
 from amaranth import Module, Mux, Signal, signed
 
-from mba.decoder.params import DecoderParams
-from mba.hdl import distance, pruning, threshold_update
-from mba.hdl.verilog import write_verilog
-from mba.rtlsim import runner
+from hdl.contract.params import DecoderParams
+from hdl import distance, pruning, threshold_update
+from hdl.verilog import write_verilog
+from sim.cosim import runner
 
 HERE = Path(__file__).resolve().parent
 PARAMS = DecoderParams(neurons=16, dims=2, lanes=2)

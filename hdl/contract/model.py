@@ -1,0 +1,418 @@
+"""Bit-exact golden model of the ARM decoder, written from ``docs/arm-decoder.md``.
+
+Two layers:
+
+- :class:`ArmDecoderModel` holds the state (neuron table, learning registers, LFSR)
+  and does one decode with :meth:`ArmDecoderModel.decode`; the arithmetic is the
+  spec's, integer for integer.
+- :class:`ArmDecoderModel` is also a register-level bus slave
+  (:meth:`~ArmDecoderModel.read` / :meth:`~ArmDecoderModel.write`) with the same map,
+  access rules and responses as the RTL's AXI4-Lite interface, so the firmware's
+  driver talks to it exactly as to the hardware.
+
+The model finishes a decode at once (it is never BUSY) and reports the cycle count
+that the RTL takes, from the spec's formula.
+"""
+
+import numpy as np
+
+from .lfsr import lfsr_next, lfsr_seed
+from .params import INDEX_NONE, NORM_FRAC, PR_ONE, RAW_BITS, DecoderParams, LearningParams
+from .regmap import ID_VALUE, DecodeResult, register_map
+
+__all__ = ["ArmDecoderModel", "DecodeResult", "OKAY", "SLVERR", "decode_cycles",
+           "clear_cycles", "normalise"]
+
+OKAY = 0
+SLVERR = 2
+
+
+def scan_rows(params, high):
+    """Words per bank that a decode scans: R = ceil(H/L) for the high-water mark H."""
+    return -(-high // params.lanes)
+
+
+def decode_cycles(params, updated, high=None):
+    """Cycles of one decode: R + 3, plus one per neuron that eq. (1) updates.
+
+    ``updated`` is the number of active neurons before pruning (1 when the memory
+    was full and the nearest neuron took S, 0 when a neuron was created); ``high`` is
+    the high-water mark H when the decode starts (default N: a full scan), and
+    R = ceil(H/L) the words per bank that the scan reads.
+    """
+    rows = params.depth if high is None else scan_rows(params, high)
+    return rows + 3 + updated
+
+
+def clear_cycles(params):
+    """Cycles of a CLEAR (and of the clear that follows reset): N/L."""
+    return params.depth
+
+
+def normalise(raw, offset, scale, width):
+    """The normaliser: S = clamp(floor((x - offset) * scale / 2**12), 0, 2**W - 1)."""
+    v = ((raw - offset) * scale) >> NORM_FRAC
+    top = (1 << width) - 1
+    return 0 if v < 0 else top if v > top else v
+
+
+def _sext(v, bits):
+    v &= (1 << bits) - 1
+    return v - (1 << bits) if v >> (bits - 1) else v
+
+
+class ArmDecoderModel:
+    """Golden model of one ARM decoder.
+
+    Parameters
+    ----------
+    params : DecoderParams
+        Shape and formats.
+    learning : LearningParams, optional
+        Reset values of the learning registers (the RTL's reset values are the
+        defaults of :class:`LearningParams`).
+    """
+
+    def __init__(self, params=None, *, learning=None):
+        self.params = params or DecoderParams()
+        self.map = register_map(self.params)
+        self._learning = learning or LearningParams()
+        self._fast_paths()
+        self.reset()
+
+    def _fast_paths(self):
+        """Offsets of the registers that every decode touches, and their field
+        positions from the map: read and written without the generic field walk."""
+        m = self.map
+        st = {f.name: f.lsb for f in m["STATUS"].fields}
+        self._st = (st["DONE"], st["CREATED"], st["PRUNED"], st["FULL"], st["USED"])
+        self._ev = tuple(f.lsb for f in m["EVENTS"].fields)      # CREATED, PRUNED
+        self._fast_read = {m.addr("STATUS"): self._read_status,
+                           m.addr("EVENTS"): self._read_events}
+        for k in range(self.params.active_words):
+            self._fast_read[m.addr(f"ACTIVE{k}")] = lambda k=k: self._read_active(k)
+        self._input_addr = {m.addr(f"INPUT{k}"): k for k in range(self.params.input_words)}
+
+    # ------------------------------------------------------------------ state
+    def reset(self):
+        """The state after the reset signal (and the clear that follows it)."""
+        p = self.params
+        self.c = np.zeros((p.dims, p.neurons), dtype=np.int64)   # centres, per dimension
+        self.t = np.zeros(p.neurons, dtype=np.int64)
+        self.pr = np.zeros(p.neurons, dtype=np.int64)
+        self.valid = np.zeros(p.neurons, dtype=bool)
+        self._used = 0
+        self._top = 0                    # H: every neuron >= _top is unused
+        regs = self._learning.registers(p)
+        self.t_ini = regs["T_INI"]
+        self.t_min = regs["T_MIN"]
+        self.pr_min = regs["PR_MIN"]
+        self.alpha_shift = regs["ALPHA_SHIFT"]
+        self.gamma_shift = regs["GAMMA_SHIFT"]
+        self.eta_shift = regs["ETA_SHIFT"]
+        self.prune_at = regs["PRUNE_AT"]
+        self.lfsr = lfsr_seed(regs["LFSR"])
+        self.autostart = False
+        self.irq_en = False
+        self.raw = [0] * p.dims
+        self.norm_offset = [0] * p.dims
+        self.norm_scale = [1 << NORM_FRAC] * p.dims
+        self.table_index = 0
+        self.shadow = self._load(0)
+        self.decodes = 0
+        self.last = DecodeResult((), None, None, False, 0, 0)
+        self.done = False
+
+    def clear(self):
+        """CTRL.CLEAR: every neuron unused and zero; the registers keep their values."""
+        self.c[:] = 0
+        self.t[:] = 0
+        self.pr[:] = 0
+        self.valid[:] = False
+        self._used = 0
+        self._top = 0
+
+    def configure(self, learning):
+        """Load the learning registers from a :class:`LearningParams`."""
+        regs = learning.registers(self.params)
+        self.t_ini, self.t_min, self.pr_min = regs["T_INI"], regs["T_MIN"], regs["PR_MIN"]
+        self.alpha_shift, self.gamma_shift = regs["ALPHA_SHIFT"], regs["GAMMA_SHIFT"]
+        self.eta_shift, self.prune_at = regs["ETA_SHIFT"], regs["PRUNE_AT"]
+        self.lfsr = lfsr_seed(regs["LFSR"])
+
+    def neuron(self, j):
+        """Neuron j as ``(valid, t, pr, (c_0, ..., c_n-1))``."""
+        return (bool(self.valid[j]), int(self.t[j]), int(self.pr[j]),
+                tuple(int(x) for x in self.c[:, j]))
+
+    def set_neuron(self, j, valid, t, pr, c):
+        p = self.params
+        was = bool(self.valid[j])
+        self.valid[j] = bool(valid)
+        self.t[j] = t & ((1 << p.tw) - 1)
+        self.pr[j] = pr & PR_ONE
+        for i in range(p.dims):
+            self.c[i, j] = c[i] & ((1 << p.cw) - 1)
+        self._used += int(bool(valid)) - int(was)
+        if valid and j >= self._top:
+            self._top = j + 1
+
+    def _load(self, j):
+        return list(self.neuron(j))
+
+    # ------------------------------------------------------------------ decode
+    def decode(self, raw=None):
+        """One decode of the raw inputs (or of those in the INPUT registers).
+
+        Returns
+        -------
+        DecodeResult
+        """
+        p = self.params
+        if raw is not None:
+            if len(raw) != p.dims:
+                raise ValueError(f"decode needs {p.dims} raw inputs, got {len(raw)}")
+            self.raw = [_sext(int(x), RAW_BITS) for x in raw]
+        fc, cw, width = p.centre_frac, p.cw, p.width
+        s = [normalise(x, off, k, width) << fc
+             for x, off, k in zip(self.raw, self.norm_offset, self.norm_scale)]
+
+        top = self._top
+        c, t, pr, valid = self.c, self.t, self.pr, self.valid
+        # Step 2: Manhattan distance to every neuron; step 4's test d < T.
+        d = np.abs(c[0, :top] - s[0])
+        for i in range(1, p.dims):
+            d += np.abs(c[i, :top] - s[i])
+        act = np.flatnonzero(valid[:top] & (d < t[:top])).tolist()
+        if p.lanes > 1:
+            L = p.lanes
+            act.sort(key=lambda j: (j % L, j // L))
+        used = self._used
+
+        created = pruned = None
+        full = False
+        if not act:
+            if used < p.neurons:
+                # Step 3: a new neuron at the lowest unused index.
+                j = top if top < p.neurons and (used == top) else int(np.argmin(valid))
+                for i in range(p.dims):
+                    c[i, j] = s[i]
+                t[j] = self.t_ini
+                pr[j] = PR_ONE
+                valid[j] = True
+                self._used += 1
+                if j >= self._top:
+                    self._top = j + 1
+                created = j
+                result_active = (j,)
+                updated = 0
+            else:
+                # Memory full: the nearest neuron (lowest index on a tie) takes S.
+                full = True
+                act = [int(np.argmin(d))]
+        if act:
+            n_act = len(act)
+            # Step 5: pruning decision, from the Pr values before this decode.
+            if n_act >= 2 and used >= self.prune_at:
+                cand = min(act, key=lambda j: (int(pr[j]), j))
+                self.lfsr = lfsr_next(self.lfsr)
+                if self.lfsr > pr[cand]:
+                    pruned = cand
+            # Step 4: eqs. (1) and (2) for every active neuron, Pr decay of step 5.
+            shift = cw + self.alpha_shift
+            top_c = (1 << cw) - 1
+            g, e = self.gamma_shift, self.eta_shift
+            for j in act:
+                if j == pruned:
+                    valid[j] = False
+                    t[j] = pr[j] = 0
+                    c[:, j] = 0
+                    self._used -= 1
+                    continue
+                tj = int(t[j])
+                for i in range(p.dims):
+                    cij = int(c[i, j])
+                    v = cij + ((tj * (s[i] - cij)) >> shift)
+                    c[i, j] = 0 if v < 0 else top_c if v > top_c else v
+                t[j] = tj - ((tj - self.t_min) >> g)
+                if n_act >= 2:
+                    prj = int(pr[j])
+                    pr[j] = prj - ((prj - self.pr_min) >> e)
+            # Eq. (3), once per decode in which step 4 ran.
+            self.t_ini = self.t_ini - ((self.t_ini - self.t_min) >> g)
+            result_active = tuple(act) if pruned is None else \
+                tuple(j for j in act if j != pruned)
+            updated = n_act
+        self.decodes = (self.decodes + 1) & 0xFFFFFFFF
+        self.last = DecodeResult(result_active, created, pruned, full, used,
+                                 decode_cycles(p, updated, top))
+        self.done = True
+        return self.last
+
+    # ------------------------------------------------------------------ bus slave
+    def wait_idle(self):
+        """The model finishes every operation at once: nothing to wait for."""
+
+    def read(self, addr):
+        """An AXI4-Lite read: ``(data, resp)``."""
+        fast = self._fast_read.get(addr)
+        if fast is not None:
+            return fast(), OKAY
+        reg = self.map.by_offset.get(addr)
+        if reg is None:
+            return 0, SLVERR
+        return self._read_reg(reg.name), OKAY
+
+    def write(self, addr, data, strb=0xF):
+        """An AXI4-Lite write: ``resp``. Errors change nothing."""
+        k = self._input_addr.get(addr)
+        if k is not None and strb == 0xF:
+            self._write_input(k, data)
+            return OKAY
+        reg = self.map.by_offset.get(addr)
+        if reg is None or reg.access == "ro" or strb != 0xF:
+            return SLVERR
+        data &= 0xFFFFFFFF
+        name = reg.name
+        p = self.params
+        val = {f.name: f.get(data) for f in reg.fields}
+        if name == "TABLE_INDEX" and val["INDEX"] >= p.neurons:
+            return SLVERR
+        if name == "CTRL":
+            self.autostart = bool(val["AUTOSTART"])
+            self.irq_en = bool(val["IRQ_EN"])
+            if val["CLEAR"]:
+                self.clear()
+            elif val["START"]:
+                self.decode()
+        elif name == "LFSR":
+            self.lfsr = lfsr_seed(data)
+        elif name == "T_INI":
+            self.t_ini = val["VALUE"]
+        elif name == "T_MIN":
+            self.t_min = val["VALUE"]
+        elif name == "PR_MIN":
+            self.pr_min = val["VALUE"]
+        elif name == "RATES":
+            self.alpha_shift, self.gamma_shift = val["ALPHA_SHIFT"], val["GAMMA_SHIFT"]
+            self.eta_shift = val["ETA_SHIFT"]
+        elif name == "PRUNE_AT":
+            self.prune_at = val["VALUE"]
+        elif name == "TABLE_INDEX":
+            self.table_index = val["INDEX"]
+            self.shadow = self._load(self.table_index)
+        elif name == "TABLE_CTRL":
+            if val["COMMIT"]:
+                v, t, pr, c = self.shadow
+                self.set_neuron(self.table_index, v, t, pr, c)
+            if val["NEXT"]:
+                self.table_index = (self.table_index + 1) % p.neurons
+                self.shadow = self._load(self.table_index)
+        elif name == "TABLE_VALID":
+            self.shadow[0] = bool(val["VALID"])
+        elif name == "TABLE_T":
+            self.shadow[1] = val["VALUE"]
+        elif name == "TABLE_PR":
+            self.shadow[2] = val["VALUE"]
+        elif name.startswith("TABLE_C"):
+            c = list(self.shadow[3])
+            c[int(name[7:])] = val["VALUE"]
+            self.shadow[3] = tuple(c)
+        elif name.startswith("INPUT"):
+            self._write_input(int(name[5:]), data)
+        elif name.startswith("NORM_OFFSET"):
+            self.norm_offset[int(name[11:])] = val["VALUE"]
+        elif name.startswith("NORM_SCALE"):
+            self.norm_scale[int(name[10:])] = val["VALUE"]
+        else:  # pragma: no cover - the map and this switch must agree
+            raise AssertionError(f"unhandled register {name}")
+        return OKAY
+
+    def _write_input(self, k, data):
+        """INPUTk: raw inputs 2k (bits 15:0) and 2k+1 (31:16), signed; AUTOSTART."""
+        p = self.params
+        self.raw[2 * k] = _sext(data, RAW_BITS)
+        if 2 * k + 1 < p.dims:
+            self.raw[2 * k + 1] = _sext(data >> 16, RAW_BITS)
+        if self.autostart and k == p.input_words - 1:
+            self.decode()
+
+    def _read_status(self):
+        last = self.last
+        done, created, pruned, full, used = self._st
+        return ((int(self.done) << done) | ((last.created is not None) << created)
+                | ((last.pruned is not None) << pruned) | (int(last.full) << full)
+                | (last.used << used))
+
+    def _read_events(self):
+        last = self.last
+        c = INDEX_NONE if last.created is None else last.created
+        q = INDEX_NONE if last.pruned is None else last.pruned
+        return (c << self._ev[0]) | (q << self._ev[1])
+
+    def _read_active(self, k):
+        a = self.last.active
+        lo = a[2 * k] if 2 * k < len(a) else INDEX_NONE
+        hi = a[2 * k + 1] if 2 * k + 1 < len(a) else INDEX_NONE
+        return lo | (hi << 16)
+
+    def _read_reg(self, name):
+        p = self.params
+        reg = self.map[name]
+        last = self.last
+        if name == "ID":
+            return ID_VALUE
+        if name == "CONFIG0":
+            return reg.pack(NEURONS=p.neurons, DIMS=p.dims, LANES=p.lanes)
+        if name == "CONFIG1":
+            return reg.pack(WIDTH=p.width, CENTRE_FRAC=p.centre_frac, T_BITS=p.tw)
+        if name == "CTRL":
+            return reg.pack(AUTOSTART=int(self.autostart), IRQ_EN=int(self.irq_en))
+        if name == "STATUS":
+            return self._read_status()
+        if name == "RESULT":
+            return reg.pack(COUNT=len(last.active))
+        if name == "EVENTS":
+            return self._read_events()
+        if name == "CYCLES":
+            return last.cycles
+        if name == "LFSR":
+            return self.lfsr
+        if name == "T_INI":
+            return self.t_ini
+        if name == "T_MIN":
+            return self.t_min
+        if name == "PR_MIN":
+            return self.pr_min
+        if name == "RATES":
+            return reg.pack(ALPHA_SHIFT=self.alpha_shift, GAMMA_SHIFT=self.gamma_shift,
+                            ETA_SHIFT=self.eta_shift)
+        if name == "PRUNE_AT":
+            return self.prune_at
+        if name == "DECODES":
+            return self.decodes
+        if name == "TABLE_INDEX":
+            return self.table_index
+        if name == "TABLE_CTRL":
+            return 0
+        if name == "TABLE_VALID":
+            return int(self.shadow[0])
+        if name == "TABLE_T":
+            return self.shadow[1]
+        if name == "TABLE_PR":
+            return self.shadow[2]
+        if name.startswith("TABLE_C"):
+            return self.shadow[3][int(name[7:])]
+        if name.startswith("INPUT"):
+            k = int(name[5:])
+            word = self.raw[2 * k] & 0xFFFF
+            if 2 * k + 1 < p.dims:
+                word |= (self.raw[2 * k + 1] & 0xFFFF) << 16
+            return word
+        if name.startswith("NORM_OFFSET"):
+            return self.norm_offset[int(name[11:])] & 0xFFFF
+        if name.startswith("NORM_SCALE"):
+            return self.norm_scale[int(name[10:])]
+        if name.startswith("ACTIVE"):
+            return self._read_active(int(name[6:]))
+        raise AssertionError(f"unhandled register {name}")  # pragma: no cover

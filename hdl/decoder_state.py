@@ -1,0 +1,496 @@
+"""Decoder state: everything of one ARM decoder that outlives a decode.
+
+The register file and its bus side (every register of ``docs/arm-decoder.md``,
+section 8), the neuron memory, the LFSR (:class:`~.pruning.Pruning`), T_INI, DECODES,
+the high-water mark H, the results (STATUS, RESULT, EVENTS, CYCLES) and the ACTIVE
+list. A decode is run by a :class:`~.decode_engine.DecodeEngine` through the
+decoder's ``engine`` port: one engine of its own (:class:`~.decoder.DecoderCore`), or
+one engine that several decoders share (:class:`~.engine_selector.EngineSelector`).
+
+Sharing (``shared=True``): the decoder asks for the engine (``req_start``,
+``req_clear``) and waits, BUSY, until ``grant``; ``sel`` (registered) says the engine is
+its own, and the decoder applies the engine's strobes only then. Every value it
+hands to the engine is zero while ``sel`` is low, so that the selector ORs the
+decoders' values instead of multiplexing them: the neuron memory's read data by the
+block RAM's output reset, the registers and the pruning decision by AND gates
+(synthesis folds them into the OR: a one-hot AND-OR). Copies of the registers taken at
+``grant`` instead of the gates were measured and cost more (5,677 against 5,573 LUTs
+for INPUT alone; 5,573 against 5,067 for all).
+"""
+
+from amaranth import *
+from amaranth.lib import wiring
+from amaranth.lib.memory import Memory
+from amaranth.lib.wiring import In, Out
+
+from .contract.lfsr import lfsr_seed
+from .contract.params import (INDEX_NONE, NORM_FRAC, PR_BITS, RAW_BITS, SCALE_BITS,
+                              SHIFT_BITS, DecoderParams, LearningParams)
+from .contract.regmap import ID_VALUE, OFF_ACTIVE, WINDOW_BYTES, register_map
+from .bus import RegisterBusSignature
+from .decode_engine import EngineSignature, cycle_bits
+from .memory import NeuronLayout, NeuronMemory
+from .pruning import Pruning
+
+__all__ = ["DecoderState", "ADDR_WIDTH", "check_params", "core_members"]
+
+#: Byte-address bits of one decoder's window.
+ADDR_WIDTH = (WINDOW_BYTES - 1).bit_length()
+
+
+def check_params(params, learning):
+    """``(params, learning)`` with their defaults, or TypeError."""
+    if params is None:
+        params = DecoderParams()
+    if not isinstance(params, DecoderParams):
+        raise TypeError(f"params must be a DecoderParams, not {params!r}")
+    if learning is not None and not isinstance(learning, LearningParams):
+        raise TypeError(f"learning must be a LearningParams, not {learning!r}")
+    return params, learning or LearningParams()
+
+
+def core_members():
+    """A decoder's ports towards the CPU's side: the internal register bus, START (the
+    coprocessor's START register), irq and busy. :class:`~.decoder.DecoderCore` has
+    these; :class:`DecoderState` has them and its side of the decode engine."""
+    return {
+        "bus": In(RegisterBusSignature(ADDR_WIDTH)),
+        "start": In(1),
+        "irq": Out(1),
+        "busy": Out(1),
+    }
+
+
+class DecoderState(wiring.Component):
+    """One ARM decoder's registers, memory and results, behind the internal register bus.
+
+    A request is acknowledged one cycle after it is seen (two for a table load), as
+    in ``docs/arm-decoder.md``, "Timing". ``bus.rdata`` and ``bus.err`` are zero
+    except in the acknowledge cycle, so that a coprocessor can OR several decoders'.
+
+    Parameters
+    ----------
+    params : DecoderParams
+    learning : LearningParams, optional
+    shared : bool
+        The engine serves other decoders too (see the module's docstring).
+
+    Attributes
+    ----------
+    bus : In(RegisterBusSignature(12))
+    start : In(1)
+        Start a decode, as CTRL.START does (ignored while busy); the coprocessor's
+        START register drives it. Not while a request of ``bus`` is in progress (the
+        coprocessor's one bus guarantees that: START is a request of its own).
+    irq : Out(1)
+    busy : Out(1)
+        STATUS.BUSY: a decode or a clear asked for and not finished.
+    engine : In(EngineSignature(params))
+    req_start, req_clear : Out(1)
+        The decoder asks for the engine, for a decode or a clear (this cycle's request
+        or a waiting one).
+    grant : In(1)
+        The engine takes this decoder's request in this cycle (``shared`` only).
+    sel : In(1)
+        The engine is this decoder's (registered; ``shared`` only).
+    """
+
+    def __init__(self, params=None, *, learning=None, shared=False):
+        self.params, self.learning = check_params(params, learning)
+        if not isinstance(shared, bool):
+            raise TypeError(f"shared must be True or False, not {shared!r}")
+        self.shared = shared
+        self.regmap = register_map(self.params)
+        super().__init__({
+            **core_members(),
+            "engine": In(EngineSignature(self.params)),
+            "req_start": Out(1),
+            "req_clear": Out(1),
+            "grant": In(1),
+            "sel": In(1, init=1),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        p = self.params
+        rm = self.regmap
+        n, L, ib = p.dims, p.lanes, p.index_bits
+        lb = p.lane_bits
+        reset = self.learning.registers(p)
+        shared = self.shared
+
+        bus = self.bus
+        eng = self.engine
+
+        m.submodules.memory = mem = NeuronMemory(p, read_gate=shared)
+        m.submodules.pruning = pruning = Pruning(reset=lfsr_seed(reset["LFSR"]))
+
+        # -------------------------------------------------------- registers
+        autostart = Signal()
+        irq_en = Signal()
+        done = Signal()
+        t_ini = Signal(p.tw, init=reset["T_INI"])
+        t_min = Signal(p.tw, init=reset["T_MIN"])
+        pr_min = Signal(PR_BITS, init=reset["PR_MIN"])
+        alpha_shift = Signal(SHIFT_BITS, init=reset["ALPHA_SHIFT"])
+        gamma_shift = Signal(SHIFT_BITS, init=reset["GAMMA_SHIFT"])
+        eta_shift = Signal(SHIFT_BITS, init=reset["ETA_SHIFT"])
+        prune_at = Signal(16, init=reset["PRUNE_AT"])
+        cycles = Signal(cycle_bits(p))
+        decodes = Signal(32)
+        raw = [Signal(signed(RAW_BITS), name=f"raw{i}") for i in range(n)]
+        offset = [Signal(signed(RAW_BITS), name=f"offset{i}") for i in range(n)]
+        scale = [Signal(SCALE_BITS, init=1 << NORM_FRAC, name=f"scale{i}") for i in range(n)]
+        table_index = Signal(ib)
+        shadow = Signal(NeuronLayout(p))
+        rows = Signal(range(p.depth + 1))     # ceil(H/L)
+        # results of the last decode
+        count = Signal(ib + 1)
+        created = Signal()
+        created_idx = Signal(ib)
+        pruned = Signal()
+        pruned_idx = Signal(ib)
+        full = Signal()
+        used = Signal(ib + 1)
+
+        # -------------------------------------------------------- the engine
+        start = Signal()           # CTRL.START or AUTOSTART, from the bus
+        clear = Signal()           # CTRL.CLEAR, from the bus
+        want_start = Signal()
+        m.d.comb += want_start.eq(start | self.start)
+        if shared:
+            # A request waits until the engine takes it (lowest decoder first).
+            pend_start = Signal()
+            pend_clear = Signal()
+            new_req = Signal()
+            m.d.comb += new_req.eq((want_start | clear) & ~self.busy)
+            m.d.comb += [self.req_start.eq(pend_start | (want_start & ~clear & ~self.busy)),
+                         self.req_clear.eq(pend_clear | (clear & ~self.busy))]
+            with m.If(self.grant):
+                m.d.sync += [pend_start.eq(0), pend_clear.eq(0)]
+            with m.Elif(new_req):
+                m.d.sync += [pend_start.eq(~clear), pend_clear.eq(clear)]
+                # A waiting decode is a decode in progress: DONE falls now.
+                with m.If(~clear):
+                    m.d.sync += done.eq(0)
+            mine = Signal()        # the engine is working for this decoder
+            m.d.comb += [mine.eq(self.sel & eng.busy),
+                         self.busy.eq(pend_start | pend_clear | mine)]
+        else:
+            m.d.comb += [self.req_start.eq(want_start), self.req_clear.eq(clear)]
+            mine = C(1, 1)
+            m.d.comb += self.busy.eq(eng.busy)
+
+        def to_engine(port, value):
+            """Hand ``value`` to the engine: as it is, or (shared) zero unless ``sel``
+            (the selector ORs the decoders' values; one-hot AND-OR, no mux tree)."""
+            m.d.comb += port.eq(Mux(self.sel, value, 0) if shared else value)
+
+        for i in range(n):
+            to_engine(eng.raw[i], raw[i])
+            to_engine(eng.offset[i], offset[i])
+            to_engine(eng.scale[i], scale[i])
+        for port, value in ((eng.t_ini, t_ini), (eng.t_min, t_min), (eng.pr_min, pr_min),
+                            (eng.alpha_shift, alpha_shift), (eng.gamma_shift, gamma_shift),
+                            (eng.eta_shift, eta_shift), (eng.prune_at, prune_at),
+                            (eng.rows, rows), (eng.prune, pruning.prune)):
+            to_engine(port, value)
+        m.d.comb += [
+            pruning.step.eq(eng.prune_step & mine),
+            pruning.candidate_pr.eq(eng.cand_pr),
+            self.irq.eq(done & irq_en),
+        ]
+
+        with m.If(eng.t_ini_we & mine):
+            m.d.sync += t_ini.eq(eng.t_ini_new)
+        with m.If(eng.norm & mine):
+            m.d.sync += [done.eq(0), created.eq(0), pruned.eq(0), full.eq(0)]
+        with m.If(eng.decide & mine):
+            m.d.sync += [used.eq(eng.res_used), full.eq(eng.res_full),
+                         pruned_idx.eq(eng.res_pruned_idx)]
+            with m.If(eng.create):
+                m.d.sync += [created.eq(1), created_idx.eq(eng.res_created_idx)]
+        with m.If(eng.set_pruned & mine):
+            m.d.sync += pruned.eq(1)
+        with m.If(mine):
+            m.d.sync += count.eq(eng.count_next)
+        with m.If(eng.finish & mine):
+            m.d.sync += [done.eq(1), cycles.eq(eng.cycles), decodes.eq(decodes + 1)]
+
+        # The active list: two single-port LUT RAMs (one address each, the engine's
+        # while it writes, the bus's otherwise: ACTIVE is defined only once DONE).
+        act_addr = Signal(max(1, (p.active_words - 1).bit_length()))
+        outs = []
+        for h in range(2):
+            om = Memory(shape=unsigned(ib), depth=max(2, p.active_words), init=[])
+            m.submodules[f"active{h}"] = om
+            outs.append((om.write_port(), om.read_port(domain="comb")))
+        out_addr = Signal.like(act_addr)
+        m.d.comb += out_addr.eq(Mux(eng.writing & mine, eng.out_count >> 1, act_addr))
+        for h in range(2):
+            wp, rp = outs[h]
+            m.d.comb += [rp.addr.eq(out_addr), wp.addr.eq(out_addr),
+                         wp.data.eq(eng.append_idx),
+                         wp.en.eq(eng.append & mine & (eng.out_count[0] == h))]
+        act_lo, act_hi = outs[0][1].data, outs[1][1].data
+
+        # Memory ports: the engine's while it works for this decoder, the bus's table
+        # access otherwise.
+        table_bank = table_index[:lb] if lb else C(0, 1)
+        table_rd_idx = Signal(ib)  # neuron the table access reads this cycle
+        m.d.comb += table_rd_idx.eq(table_index)
+        table_wr = Signal()        # store the shadow at table_index this cycle
+        # Port A: the engine's reads, the table commit; port B: the engine's writes (it
+        # writes only while busy), the table load. The commit is stored in the cycle
+        # after the request (the bus transaction is still running, so no decode can
+        # start in between); a registered enable also keeps synthesis from merging the
+        # two write ports into one, which would put a multiplexer back on the data.
+        commit = Signal()
+        commit_idx = Signal(ib)
+        m.d.sync += commit.eq(table_wr)
+        with m.If(table_wr):
+            m.d.sync += commit_idx.eq(table_index)
+        commit_bank = commit_idx[:lb] if lb else C(0, 1)
+        table_row = commit_idx >> lb
+        if shared:
+            m.d.comb += mem.rd_gate.eq(self.sel)
+        serving = eng.busy & mine
+        for l in range(L):
+            with m.If(serving):
+                m.d.comb += [mem.rd_addr[l].eq(eng.rd_addr[l]), mem.wr_addr[l].eq(eng.wr_addr[l])]
+            with m.Else():
+                m.d.comb += [mem.rd_addr[l].eq(commit_idx >> lb),
+                             mem.wr_addr[l].eq(table_rd_idx >> lb)]
+            m.d.comb += [
+                mem.wr_data[l].eq(eng.wr_data[l]), mem.wr_en[l].eq(eng.wr_en[l] & mine),
+                mem.a_wr_data[l].eq(shadow), mem.a_wr_en[l].eq(commit & (commit_bank == l)),
+                eng.rd_data[l].eq(mem.rd_data[l]),
+            ]
+
+        # H rises with a created neuron and with a valid word stored by the bus; nothing
+        # lowers it but CLEAR (a pruned neuron leaves a hole).
+        with m.If(eng.clearing & mine):
+            m.d.sync += rows.eq(0)
+        with m.Elif(eng.rows_we & mine):
+            m.d.sync += rows.eq(eng.rows_new)
+        with m.Elif(commit & shadow.valid & (table_row >= rows)):
+            m.d.sync += rows.eq(table_row + 1)
+
+        # -------------------------------------------------------- register bus
+        stage = Signal(2)          # 0: new request, 1: acknowledge, 2: loading the shadow
+        rdata = Signal(32)
+        err = Signal()
+        m.d.comb += [bus.rdata.eq(rdata), bus.err.eq(err), bus.ack.eq(stage == 1)]
+        word = bus.wdata
+        addr = bus.addr
+        act_words = p.active_words
+        m.d.comb += act_addr.eq(addr[2:])
+
+        # Address decoding. The registers other than ACTIVE lie in the first 256 bytes
+        # (64 words, selected by addr[2:8]); ACTIVE is the upper half of the window.
+        fixed = [r for r in rm if not r.name.startswith("ACTIVE")]
+        assert all(r.offset < _FIXED_BYTES for r in fixed) and OFF_ACTIVE >= _FIXED_BYTES
+        widx = addr[2:8]
+        low_ok = Signal()          # word aligned and inside the first 256 bytes
+        m.d.comb += low_ok.eq((addr[:2] == 0) & (addr[8:] == 0))
+        mapped = sum(1 << (r.offset >> 2) for r in fixed)
+        writable = sum(1 << (r.offset >> 2) for r in fixed if r.access != "ro")
+        in_active = Signal()
+        m.d.comb += in_active.eq((addr[:2] == 0) & (addr[2:] >= (OFF_ACTIVE >> 2))
+                                 & (addr[2:] < (OFF_ACTIVE >> 2) + act_words))
+        rd_ok = Signal()
+        wr_ok = Signal()
+        m.d.comb += [
+            rd_ok.eq((low_ok & C(mapped, 64).bit_select(widx, 1)) | in_active),
+            wr_ok.eq(low_ok & C(writable, 64).bit_select(widx, 1)),
+        ]
+
+        def hit(name):
+            """This request addresses register ``name`` (given ``low_ok``)."""
+            return low_ok & (widx == (rm[name].offset >> 2))
+
+        def read_value(name):
+            """The word a read of register ``name`` returns."""
+            r = rm[name]
+            if name == "ID":
+                return C(ID_VALUE, 32)
+            if name == "CONFIG0":
+                return C(r.pack(NEURONS=p.neurons, DIMS=p.dims, LANES=p.lanes), 32)
+            if name == "CONFIG1":
+                return C(r.pack(WIDTH=p.width, CENTRE_FRAC=p.centre_frac, T_BITS=p.tw), 32)
+            if name == "CTRL":
+                return _pack(r, AUTOSTART=autostart, IRQ_EN=irq_en)
+            if name == "STATUS":
+                return _pack(r, BUSY=self.busy, DONE=done, CREATED=created, PRUNED=pruned,
+                             FULL=full, USED=used)
+            if name == "RESULT":
+                return _pack(r, COUNT=count)
+            if name == "EVENTS":
+                return _pack(r, CREATED=Mux(created, created_idx, INDEX_NONE),
+                             PRUNED=Mux(pruned, pruned_idx, INDEX_NONE))
+            if name == "CYCLES":
+                return cycles
+            if name == "LFSR":
+                return pruning.state
+            if name == "T_INI":
+                return t_ini
+            if name == "T_MIN":
+                return t_min
+            if name == "PR_MIN":
+                return pr_min
+            if name == "RATES":
+                return _pack(r, ALPHA_SHIFT=alpha_shift, GAMMA_SHIFT=gamma_shift,
+                             ETA_SHIFT=eta_shift)
+            if name == "PRUNE_AT":
+                return prune_at
+            if name == "DECODES":
+                return decodes
+            if name == "TABLE_INDEX":
+                return table_index
+            if name == "TABLE_CTRL":
+                return C(0, 32)
+            if name == "TABLE_VALID":
+                return shadow.valid
+            if name == "TABLE_T":
+                return shadow.t
+            if name == "TABLE_PR":
+                return shadow.pr
+            if name.startswith("TABLE_C"):
+                return shadow.c[int(name[7:])]
+            if name.startswith("INPUT"):
+                kk = int(name[5:])
+                hi = raw[2 * kk + 1].as_unsigned() if 2 * kk + 1 < n else C(0, 16)
+                return Cat(raw[2 * kk].as_unsigned(), hi)
+            if name.startswith("NORM_OFFSET"):
+                return offset[int(name[11:])].as_unsigned()
+            if name.startswith("NORM_SCALE"):
+                return scale[int(name[10:])]
+            raise AssertionError(name)
+
+        def write_effects(name):
+            """Statements that a write of ``bus.wdata`` to register ``name`` makes."""
+            r = rm[name]
+            f = lambda fname: word[r.field(fname).lsb:r.field(fname).lsb + r.field(fname).width]
+            if name == "CTRL":
+                return [autostart.eq(f("AUTOSTART")), irq_en.eq(f("IRQ_EN"))], \
+                       [clear.eq(f("CLEAR")), start.eq(f("START") & ~f("CLEAR"))]
+            if name == "LFSR":
+                return [], [pruning.seed_en.eq(1), pruning.seed.eq(f("STATE"))]
+            simple = {"T_INI": t_ini, "T_MIN": t_min, "PR_MIN": pr_min, "PRUNE_AT": prune_at}
+            if name in simple:
+                return [simple[name].eq(f("VALUE"))], []
+            if name == "RATES":
+                return [alpha_shift.eq(f("ALPHA_SHIFT")), gamma_shift.eq(f("GAMMA_SHIFT")),
+                        eta_shift.eq(f("ETA_SHIFT"))], []
+            if name == "TABLE_VALID":
+                return [shadow.valid.eq(f("VALID"))], []
+            if name == "TABLE_T":
+                return [shadow.t.eq(f("VALUE"))], []
+            if name == "TABLE_PR":
+                return [shadow.pr.eq(f("VALUE"))], []
+            if name.startswith("TABLE_C"):
+                return [shadow.c[int(name[7:])].eq(f("VALUE"))], []
+            if name.startswith("INPUT"):
+                kk = int(name[5:])
+                sync = [raw[2 * kk].eq(f("LO"))]
+                if 2 * kk + 1 < n:
+                    sync.append(raw[2 * kk + 1].eq(f("HI")))
+                comb = [start.eq(autostart)] if kk == p.input_words - 1 else []
+                return sync, comb
+            if name.startswith("NORM_OFFSET"):
+                return [offset[int(name[11:])].eq(f("VALUE"))], []
+            if name.startswith("NORM_SCALE"):
+                return [scale[int(name[10:])].eq(f("VALUE"))], []
+            raise AssertionError(name)
+
+        # The read data: a mux tree over the word index in which unmapped words are
+        # don't-cares (an unmapped read returns 0 through the error path below).
+        fixed_word = _mux_tree({r.offset >> 2: read_value(r.name) for r in fixed}, widx)
+        kword = addr[2:11]         # ACTIVE word index (addr[11] is set in ACTIVE)
+        act_lo = Mux((kword << 1) < count, act_lo, INDEX_NONE)
+        act_hi = Mux((kword << 1) + 1 < count, act_hi, INDEX_NONE)
+        active_word = Cat(act_lo.as_unsigned()[:16], act_hi.as_unsigned()[:16])
+        rd_word = Signal(32)
+        m.d.comb += rd_word.eq(Mux(addr[11], active_word, fixed_word))
+
+        index_ok = Signal()        # a TABLE_INDEX write names a neuron
+        m.d.comb += index_ok.eq(word[:16] < p.neurons)
+        wr_err = Signal()
+        m.d.comb += wr_err.eq(~wr_ok | self.busy | (bus.wstrb != 0b1111)
+                              | (hit("TABLE_INDEX") & ~index_ok))
+
+        with m.If(stage == 1):
+            m.d.sync += [stage.eq(0), rdata.eq(0), err.eq(0)]
+        with m.Elif(stage == 2):
+            m.d.sync += [shadow.eq(Array(d.as_value() for d in mem.b_rd_data)[table_bank]),
+                         stage.eq(1)]
+        with m.Elif(bus.valid):
+            m.d.sync += [stage.eq(1), err.eq(Mux(bus.write, wr_err, ~rd_ok))]
+            with m.If(~bus.write & rd_ok):
+                m.d.sync += rdata.eq(rd_word)
+            with m.Elif(~wr_err):
+                for r in fixed:
+                    if r.access == "ro":
+                        continue
+                    with m.If(hit(r.name)):
+                        if r.name == "TABLE_INDEX":
+                            idx = word[:16]
+                            m.d.comb += table_rd_idx.eq(idx)
+                            m.d.sync += [table_index.eq(idx), stage.eq(2)]
+                        elif r.name == "TABLE_CTRL":
+                            commit = word[r.field("COMMIT").lsb]
+                            nxt = word[r.field("NEXT").lsb]
+                            m.d.comb += table_wr.eq(commit)
+                            with m.If(nxt):
+                                new_idx = Signal(ib, name="next_index")
+                                m.d.comb += new_idx.eq(Mux(table_index == p.neurons - 1, 0,
+                                                           table_index + 1))
+                                m.d.sync += [table_index.eq(new_idx), stage.eq(2)]
+                                m.d.comb += table_rd_idx.eq(new_idx)
+                        else:
+                            sync, comb = write_effects(r.name)
+                            m.d.sync += sync
+                            m.d.comb += comb
+        return m
+
+
+
+
+#: Bytes at the start of a window that hold every register but ACTIVE.
+_FIXED_BYTES = 0x100
+
+
+def _mux_tree(entries, sel):
+    """A mux tree selecting ``entries[sel]`` (``entries``: index -> value); an index
+    with no entry is a don't-care, so a subtree without entries costs nothing."""
+    def build(lo, bits):
+        here = {k: v for k, v in entries.items() if lo <= k < lo + (1 << bits)}
+        if not here:
+            return None
+        if bits == 0:
+            return here[lo]
+        half = 1 << (bits - 1)
+        a = build(lo, bits - 1)
+        b = build(lo + half, bits - 1)
+        if a is None or b is None:
+            return b if a is None else a
+        return Mux(sel[bits - 1], b, a)
+    return build(0, len(sel))
+
+
+def _pack(reg, **values):
+    """Cat the given field values into a register word by the map's field offsets."""
+    parts = []
+    pos = 0
+    for f in sorted(reg.fields, key=lambda f: f.lsb):
+        if f.name not in values:
+            continue
+        if f.lsb > pos:
+            parts.append(C(0, f.lsb - pos))
+        v = values[f.name]
+        v = v.as_unsigned() if hasattr(v, "as_unsigned") else v
+        parts.append(v[:f.width] if len(v) >= f.width else v)
+        if len(v) < f.width:
+            parts.append(C(0, f.width - len(v)))
+        pos = f.lsb + f.width
+    return Cat(*parts)

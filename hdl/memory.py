@@ -1,0 +1,114 @@
+"""Memory unit (Fig. 4): the neuron table in L banks of synchronous-read memory.
+
+Neuron j lives in bank j mod L at address j div L. Each bank is an
+``amaranth.lib.memory.Memory`` with two synchronous read/write port pairs (a read port
+and a write port on one address), so synthesis maps it to dual-port block RAM
+(RAMB16_S36_S36 on Virtex-II).
+"""
+
+from amaranth import *
+from amaranth.lib import data, wiring
+from amaranth.lib.memory import Memory
+from amaranth.lib.wiring import In, Out
+
+from .contract.params import PR_BITS, DecoderParams
+
+__all__ = ["NeuronLayout", "NeuronMemory", "BLOCK_RAM_FROM"]
+
+#: Tables of at least this many neurons are marked for block RAM (``ram_style``).
+BLOCK_RAM_FROM = 128
+
+
+class NeuronLayout(data.StructLayout):
+    """One neuron's memory word, LSB first: centre, threshold, Pr, valid."""
+
+    def __init__(self, params):
+        super().__init__({
+            "c": data.ArrayLayout(unsigned(params.cw), params.dims),
+            "t": unsigned(params.tw),
+            "pr": unsigned(PR_BITS),
+            "valid": unsigned(1),
+        })
+
+
+class NeuronMemory(wiring.Component):
+    """The neuron table: per bank, a block RAM with two read/write ports.
+
+    Port A reads for the neuron unit (SCAN, UPDATE) and writes the bus's table commit;
+    port B writes for the neuron unit (CLEAR, DECIDE, UPDATE) and reads the bus's table
+    load. Neither port's write data needs a multiplexer: each port has one writer.
+
+    Parameters
+    ----------
+    params : DecoderParams
+    read_gate : bool
+        Add ``rd_gate``: port A's read data is zero in the cycle after one with
+        ``rd_gate`` low (the block RAM's output reset, SSR on a RAMB16), so that the
+        read data of several memories can be ORed instead of multiplexed.
+
+    Attributes
+    ----------
+    rd_addr : In array, one per bank
+        Port A's address.
+    rd_data : Out(NeuronLayout) array
+        Port A: the word at ``rd_addr`` of the previous cycle.
+    a_wr_data, a_wr_en : In arrays
+        Port A's write (at ``rd_addr``).
+    wr_addr, wr_data, wr_en : In arrays, one per bank
+        Port B's address and write.
+    b_rd_data : Out(NeuronLayout) array
+        Port B: the word at ``wr_addr`` of the previous cycle.
+    rd_gate : In(1), with ``read_gate``
+    """
+
+    def __init__(self, params, *, read_gate=False):
+        if not isinstance(params, DecoderParams):
+            raise TypeError(f"params must be a DecoderParams, not {params!r}")
+        if not isinstance(read_gate, bool):
+            raise TypeError(f"read_gate must be True or False, not {read_gate!r}")
+        self.params = params
+        self.read_gate = read_gate
+        layout = NeuronLayout(params)
+        aw = max(1, (params.depth - 1).bit_length())
+        extra = {"rd_gate": In(1)} if read_gate else {}
+        super().__init__({**extra,
+            "rd_addr": In(aw).array(params.lanes),
+            "rd_data": Out(layout).array(params.lanes),
+            "a_wr_data": In(layout).array(params.lanes),
+            "a_wr_en": In(1).array(params.lanes),
+            "wr_addr": In(aw).array(params.lanes),
+            "wr_data": In(layout).array(params.lanes),
+            "wr_en": In(1).array(params.lanes),
+            "b_rd_data": Out(layout).array(params.lanes),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        p = self.params
+        # From N = 128 on, the table goes into block RAM whatever the bank depth (a
+        # synthesis tool would put 16-word banks into LUT RAM); smaller tables are left
+        # to the tool.
+        attrs = {"ram_style": "block"} if p.neurons >= BLOCK_RAM_FROM else None
+        for b in range(p.lanes):
+            mem = Memory(shape=NeuronLayout(p), depth=p.depth, init=[], attrs=attrs)
+            m.submodules[f"bank{b}"] = mem
+            wr_a = mem.write_port()
+            rd_b, wr_b = mem.read_port(), mem.write_port()
+            if self.read_gate:
+                # An asynchronous read and an output register with a synchronous reset:
+                # synthesis folds both into the block RAM's port (output reset SSR).
+                rd_a = mem.read_port(domain="comb")
+                q = Signal(NeuronLayout(p), name=f"bank{b}_a_q")
+                m.d.sync += q.eq(Mux(self.rd_gate, rd_a.data, 0))
+                m.d.comb += self.rd_data[b].eq(q)
+            else:
+                rd_a = mem.read_port()
+                m.d.comb += self.rd_data[b].eq(rd_a.data)
+            m.d.comb += [
+                rd_a.addr.eq(self.rd_addr[b]), wr_a.addr.eq(self.rd_addr[b]),
+                wr_a.data.eq(self.a_wr_data[b]), wr_a.en.eq(self.a_wr_en[b]),
+                rd_b.addr.eq(self.wr_addr[b]), wr_b.addr.eq(self.wr_addr[b]),
+                self.b_rd_data[b].eq(rd_b.data),
+                wr_b.data.eq(self.wr_data[b]), wr_b.en.eq(self.wr_en[b]),
+            ]
+        return m

@@ -1,0 +1,153 @@
+"""The ``amaranth`` backend: an :class:`~.decoder.ArmDecoder` in Amaranth's simulator,
+reached through real AXI4-Lite transactions.
+
+:class:`AmaranthBus` has the register-bus interface that the firmware's driver uses
+(``read``, ``write``, ``wait_idle``): each call runs the simulator just long enough
+for one bus transaction, so the same driver code runs here, on the golden model and
+on the cocotb backends.
+"""
+
+from amaranth import ClockDomain, Module
+from amaranth.sim import Simulator
+
+from .contract.params import DecoderParams
+from .decoder import ArmDecoder
+
+__all__ = ["AmaranthBus"]
+
+CLOCK_PERIOD = 1e-8  # 100 MHz; only the cycle count matters
+
+
+class AmaranthBus:
+    """Register access to an ARM decoder RTL in Amaranth's simulator.
+
+    Parameters
+    ----------
+    params : DecoderParams
+    learning : LearningParams, optional
+        Reset values of the learning registers.
+    vcd : str, optional
+        Write a VCD of the whole session to this path (closed by :meth:`close`).
+    dut : wiring.Component, optional
+        Simulate this component instead of an ``ArmDecoder(params)``: anything with an
+        AXI4-Lite ``s_axil`` port and a ``busy`` output (a
+        :class:`~.coprocessor.Coprocessor`, say); ``params`` is then only recorded.
+    """
+
+    def __init__(self, params=None, *, learning=None, vcd=None, dut=None):
+        self.params = params or DecoderParams()
+        if dut is None:
+            dut = ArmDecoder(self.params, learning=learning)
+        elif learning is not None:
+            raise TypeError("learning applies to the default ArmDecoder only, not to a dut")
+        self.dut = dut
+        top = Module()
+        top.submodules.dut = self.dut
+        top.domains.sync = self._sync = ClockDomain("sync")
+        self.sim = Simulator(top)
+        self.sim.add_clock(CLOCK_PERIOD)
+        self._job = None
+        self.sim.add_testbench(self._bridge, background=True)
+        self._vcd = None
+        if vcd is not None:
+            self._vcd = self.sim.write_vcd(vcd)
+            self._vcd.__enter__()
+        self.cycles = 0          # clock cycles simulated so far
+        self.wait_idle()         # the clear that follows reset
+
+    def close(self):
+        if self._vcd is not None:
+            self._vcd.__exit__(None, None, None)
+            self._vcd = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def _run(self, testbench):
+        """Run ``testbench(ctx)`` in the simulator's bridge; return its result."""
+        self._job = testbench
+        self._result = None
+        while self._job is not None:
+            self.sim.advance()
+        return self._result
+
+    async def _bridge(self, ctx):
+        # The one testbench: runs each job handed to it, idles a cycle otherwise.
+        while True:
+            job = self._job
+            if job is None:
+                await ctx.tick()
+                continue
+            self._result = await job(ctx)
+            self._job = None
+
+    async def _tick(self, ctx, *sample):
+        self.cycles += 1
+        return (await ctx.tick().sample(*sample))[2:]
+
+    def write(self, addr, data, strb=0xF):
+        """One AXI4-Lite write; returns BRESP (0 OKAY, 2 SLVERR)."""
+        axi = self.dut.s_axil
+
+        async def tb(ctx):
+            ctx.set(axi.awaddr, addr)
+            ctx.set(axi.wdata, data & 0xFFFFFFFF)
+            ctx.set(axi.wstrb, strb)
+            ctx.set(axi.awvalid, 1)
+            ctx.set(axi.wvalid, 1)
+            ctx.set(axi.bready, 1)
+            while not (await self._tick(ctx, axi.awready))[0]:
+                pass
+            ctx.set(axi.awvalid, 0)
+            ctx.set(axi.wvalid, 0)
+            while True:
+                bvalid, bresp = await self._tick(ctx, axi.bvalid, axi.bresp)
+                if bvalid:
+                    break
+            ctx.set(axi.bready, 0)
+            return bresp
+
+        return self._run(tb)
+
+    def read(self, addr):
+        """One AXI4-Lite read; returns ``(data, resp)``."""
+        axi = self.dut.s_axil
+
+        async def tb(ctx):
+            ctx.set(axi.araddr, addr)
+            ctx.set(axi.arvalid, 1)
+            ctx.set(axi.rready, 1)
+            while not (await self._tick(ctx, axi.arready))[0]:
+                pass
+            ctx.set(axi.arvalid, 0)
+            while True:
+                rvalid, rdata, rresp = await self._tick(ctx, axi.rvalid, axi.rdata, axi.rresp)
+                if rvalid:
+                    break
+            ctx.set(axi.rready, 0)
+            return rdata, rresp
+
+        return self._run(tb)
+
+    def wait_idle(self):
+        """Run until the decoder is not busy (a decode or a clear has finished)."""
+        dut = self.dut
+
+        async def tb(ctx):
+            while ctx.get(dut.busy):
+                await self._tick(ctx)
+
+        self._run(tb)
+
+    def reset(self):
+        """Pulse the reset signal for one cycle, then wait for the clear that follows."""
+        async def tb(ctx):
+            ctx.set(self._sync.rst, 1)
+            await self._tick(ctx)
+            ctx.set(self._sync.rst, 0)
+
+        self._run(tb)
+        self.wait_idle()

@@ -1,0 +1,157 @@
+"""Verilog generation of the ARM decoder and of the coprocessor."""
+
+import collections
+import re
+
+from amaranth.back import verilog
+
+from .contract.fileio import atomic_write_text
+from .coprocessor import Coprocessor
+from .decoder import ArmDecoder
+
+__all__ = ["decoder_verilog", "write_verilog", "coprocessor_verilog", "write_coprocessor_verilog",
+           "merge_clocked_assignments", "procedural_part_assignments", "simulation_verilog"]
+
+# One flip-flop as Amaranth's Verilog backend writes it: a process of one non-blocking
+# assignment.
+_FF = re.compile(r"^  always @\(posedge (\w+)\)\n(    [^\n;]+ <= [^\n;]+;\n)", re.M)
+
+
+def simulation_verilog(text, *, simulator="verilator"):
+    """Amaranth's Verilog as the simulators run it: the same circuit, written the way an
+    event-driven simulator evaluates cheaply (:func:`merge_clocked_assignments`,
+    :func:`procedural_part_assignments`); for ``simulator="icarus"`` the merged
+    processes are also gated (``merge_clocked_assignments(..., gated=True)``)."""
+    if simulator not in ("icarus", "verilator"):
+        raise ValueError(f"simulator must be 'icarus' or 'verilator', not {simulator!r}")
+    return procedural_part_assignments(
+        merge_clocked_assignments(text, gated=simulator == "icarus"))
+
+
+_PART = re.compile(r"^  assign (\\?\S+) ?\[(\d+)(?::(\d+))?\] = ([^\n;]+);\n", re.M)
+_WIRE = re.compile(r"^  wire (?:\[(\d+):0\] )?(\\?\S+) ?;\n", re.M)
+
+
+def procedural_part_assignments(text):
+    """The same design with each wire that is driven part by part (``assign w[15:0] =
+    a; assign w[31:16] = b;``, as Amaranth writes a struct's fields) made a reg driven
+    by one ``always @*`` process of the same part assignments.
+
+    Icarus joins a net's partial drivers in a strength-aware concatenation and converts
+    it bit by bit for every reader whenever a part changes: with the coprocessor's
+    66-bit neuron word going to every decoder, that conversion was two thirds of its
+    time in the closed loop. A process of part assignments is the same function of the
+    same inputs, held in a plain vector. Only wires whose parts cover every bit are
+    changed.
+    """
+    out = []
+    for chunk in re.split(r"(?m)^(?=module )", text):
+        parts = collections.defaultdict(list)
+        for m in _PART.finditer(chunk):
+            parts[m.group(1)].append(m)
+        widths = {m.group(2): int(m.group(1) or 0) + 1 for m in _WIRE.finditer(chunk)}
+        whole = set()
+        for name, ms in parts.items():
+            bits = set()
+            for m in ms:
+                hi = int(m.group(2))
+                bits |= set(range(int(m.group(3) or hi), hi + 1))
+            if name in widths and bits == set(range(widths[name])):
+                whole.add(name)
+        if not whole:
+            out.append(chunk)
+            continue
+        blocks = collections.defaultdict(list)
+
+        def take(m):
+            if m.group(1) not in whole:
+                return m.group(0)
+            blocks[m.group(1)].append("    " + m.group(0)[len("  assign "):])
+            return ""
+        chunk = _PART.sub(take, chunk)
+        for name in whole:
+            # An escaped identifier (\\new) ends at white space: keep one after it.
+            sp = " " if name.startswith("\\") else ""
+            chunk = re.sub(rf"(?m)^  wire ((?:\[\d+:0\] )?){re.escape(name)} ?;$",
+                           lambda m: f"  reg {m.group(1)}{name}{sp};", chunk, count=1)
+        end = chunk.rindex("endmodule")
+        chunk = (chunk[:end] + "".join("  always @* begin\n" + "".join(lines) + "  end\n"
+                                       for lines in blocks.values()) + chunk[end:])
+        out.append(chunk)
+    return "".join(out)
+
+
+def merge_clocked_assignments(text, *, gated=False):
+    """The same design with each module's one-assignment clocked processes merged into
+    one process per clock (at the end of the module).
+
+    Amaranth writes every flip-flop as its own ``always @(posedge clk) q <= d;``.
+    An event-driven simulator wakes each of those processes on every clock edge; Icarus
+    spends most of an idle cycle there (measured: a five-decoder coprocessor clocks 1.7
+    times faster merged). Non-blocking assignments to distinct registers in one process
+    are the same circuit as in many, so nothing else changes; processes with more than
+    one statement (memory ports) are left alone.
+
+    ``gated``: the merged process does its assignments only when one of their right-hand
+    sides has changed since its last edge (a flag that a process sensitive to them
+    sets), since otherwise every register already holds its next value. Right-hand
+    sides change after an edge (registers update in the NBA region) or from the
+    testbench between edges, never in the active region of an edge, so the edge sees
+    the flag of every change before it. Icarus then loads one flag per module and edge
+    instead of every register's next value.
+    """
+    out = []
+    for chunk in re.split(r"(?m)^(?=module )", text):
+        ffs = {}
+        def take(m):
+            ffs.setdefault(m.group(1), []).append(m.group(2))
+            return ""
+        body = _FF.sub(take, chunk)
+        if ffs:
+            end = body.rindex("endmodule")
+            merged = "".join(_merged_process(clk, regs, gated) for clk, regs in ffs.items())
+            body = body[:end] + merged + body[end:]
+        out.append(body)
+    return "".join(out)
+
+
+def _merged_process(clk, regs, gated):
+    if not gated:
+        return f"  always @(posedge {clk}) begin\n" + "".join(regs) + "  end\n"
+    flag = f"\\mba$next_changed${clk} "      # an escaped name ends at white space
+    rhs = [r.split(" <= ", 1)[1].rstrip().rstrip(";").rstrip() for r in regs]
+    events = " or ".join(f"{r} " if r.startswith("\\") else r for r in rhs)
+    return (f"  reg {flag}= 1'h1;\n"
+            f"  always @({events}) {flag}= 1'h1;\n"
+            f"  always @(posedge {clk})\n"
+            f"    if ({flag}) begin\n"
+            f"      {flag}= 1'h0;\n"
+            + "".join("  " + r for r in regs) + "    end\n")
+
+
+
+def decoder_verilog(params, learning=None, *, name="arm_decoder"):
+    """Plain Verilog-2005 of one :class:`ArmDecoder` with top module ``name``.
+
+    Ports: ``clk``, ``rst`` (active high), ``s_axil__*`` (AXI4-Lite), ``irq``, ``busy``.
+    """
+    return verilog.convert(ArmDecoder(params, learning=learning), name=name, emit_src=False)
+
+
+def write_verilog(path, params, learning=None, *, name="arm_decoder"):
+    atomic_write_text(path, decoder_verilog(params, learning, name=name))
+
+
+def coprocessor_verilog(decoders=None, learning=None, *, name="mba_coprocessor"):
+    """Plain Verilog-2005 of a :class:`~.coprocessor.Coprocessor` of ``decoders``
+    (a sequence of DecoderParams; five default decoders when None).
+
+    Ports: ``clk``, ``rst``, ``s_axil__*`` (AXI4-Lite, 16-bit address), ``irq``,
+    ``irqs`` (one bit per decoder), ``busy``.
+    """
+    return verilog.convert(Coprocessor(decoders=decoders, learning=learning), name=name,
+                           emit_src=False)
+
+
+def write_coprocessor_verilog(path, decoders=None, learning=None, *, name="mba_coprocessor"):
+    atomic_write_text(path, coprocessor_verilog(decoders, learning, name=name))

@@ -1,0 +1,265 @@
+"""The ``mba`` command: one entry point, one subcommand per job.
+
+Subcommands live with the work they do: ``hdl.cli`` (``verilog``, ``synth``,
+``build``, ``regmap``), ``sim.cosim.cli`` (``decode``, ``demo``) and this module,
+the top of the house (``scenarios``, ``world``, ``train``, ``run``). Every user error
+(:class:`hdl.contract.errors.MbaError` from the decoder, the firmware and the
+co-simulation, :class:`sim.world.errors.WorldError` from the world) becomes one line,
+``mba: error: ...``, and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from hdl import cli as hdl_cli
+from hdl.contract.errors import MbaError
+from .cosim import cli as cosim_cli
+from .world.errors import WorldError
+
+#: What the command turns into one error line.
+USER_ERRORS = (MbaError, WorldError)
+
+
+
+def build_parser():
+    parser = argparse.ArgumentParser(
+        prog="mba",
+        description="Modular Behavioral Agent: ARM decoder RTL, firmware, robot world.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    cosim_cli.register(sub)
+    hdl_cli.register(sub)
+    register(sub)
+    return parser
+
+
+def main(argv=None):
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args) or 0
+    except USER_ERRORS as exc:
+        print(f"mba: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("mba: interrupted", file=sys.stderr)
+        return 130
+
+
+def register(subparsers):
+    """Add ``scenarios``, ``world``, ``run`` and ``train`` to the ``mba`` command."""
+    p = subparsers.add_parser(
+        "scenarios", help="list the built-in scenarios",
+        description="List the built-in scenarios, one per line: name and description.")
+    p.set_defaults(func=cmd_scenarios)
+
+    p = subparsers.add_parser(
+        "world", help="draw a scenario (optionally driven by the reference policy)",
+        description="Draw a scenario like the paper's Fig. 8, as PNG or SVG (by the file "
+                    "name). With --drive, run the hand-coded reference policy in it first "
+                    "and draw its track; print the run's metrics.")
+    _scenario_option(p)
+    p.add_argument("--out", required=True, metavar="FILE.png|FILE.svg",
+                   help="picture to write (format from the suffix)")
+    p.add_argument("--drive", action="store_true",
+                   help="run the reference policy for the scenario's task and draw the track")
+    p.add_argument("--seed", type=int, default=0, help="world seed for --drive (default 0)")
+    _world_options(p, "the run")
+    p.add_argument("--gif", default=None, metavar="FILE.gif",
+                   help="with --drive: also write an animation of the run")
+    p.add_argument("--metrics", default=None, metavar="FILE.json",
+                   help="with --drive: also write the run's metrics as JSON")
+    p.set_defaults(func=cmd_world)
+
+    p = subparsers.add_parser(
+        "run", help="one closed-loop run of the whole agent on a decoder backend",
+        description="Run the firmware's agent in a scenario with its decoders on a backend: "
+                    "the golden model, the RTL in Amaranth's simulator, or the coprocessor's "
+                    "Verilog under cocotb on Icarus or Verilator (the world and the firmware "
+                    "then run inside the simulation and reach the RTL only over the bus). "
+                    "Writes summary.json, trace.csv and trajectory.png into --out.")
+    _scenario_option(p)
+    p.add_argument("--backend", default="model", metavar="NAME",
+                   help="model | amaranth | icarus | verilator (default model)")
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="world seed (default 0)")
+    p.add_argument("--checkpoint", default=None, metavar="CKPT",
+                   help="load this trained agent into the decoders first (over the bus)")
+    p.add_argument("--config", default=None, metavar="FILE.toml",
+                   help="agent configuration (default: the checkpoint's, else built-in)")
+    p.add_argument("--steps", type=int, default=None, metavar="N",
+                   help="cut the run off after N steps (default: the scenario's max_steps)")
+    p.add_argument("--no-learn", action="store_true", help="run the policy without learning")
+    p.add_argument("--waves", action="store_true", help="write waves into --out")
+    p.add_argument("--out", default="runs/run", metavar="DIR",
+                   help="output directory (default runs/run)")
+    p.add_argument("--build-dir", default=None, metavar="DIR",
+                   help="icarus/verilator: build the Verilog here (default: a temporary one)")
+    p.set_defaults(func=cmd_run)
+
+    p = subparsers.add_parser(
+        "train", help="train the agent in a scenario and write a checkpoint",
+        description="Train the firmware's agent (the modules the scenario's task needs) for "
+                    "N episodes of a scenario on an in-process decoder backend, with a "
+                    "progress bar, and write a checkpoint: every decoder's neuron table, every "
+                    "critic and actor weight, the configuration and a format version. With "
+                    "--checkpoint, resume from one and go on learning.")
+    _scenario_option(p)
+    p.add_argument("--episodes", required=True, type=int, metavar="N", help="episodes to run")
+    p.add_argument("--out", required=True, metavar="CKPT", help="checkpoint to write (.npz)")
+    p.add_argument("--seed", type=int, default=None, metavar="S",
+                   help="seed of the exploration noise and the worlds (default 0, or the "
+                        "checkpoint's)")
+    p.add_argument("--checkpoint", default=None, metavar="CKPT",
+                   help="resume from this checkpoint")
+    p.add_argument("--config", default=None, metavar="FILE.toml",
+                   help="learning parameters (default: built in, see configs/default.toml; or "
+                        "the checkpoint's)")
+    p.add_argument("--backend", choices=("model", "amaranth"), default="model",
+                   help="decoder backend (default model; amaranth is the RTL, ~100x slower)")
+    _world_options(p, "each episode")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_train)
+
+
+def _scenario_option(p):
+    p.add_argument("--scenario", required=True, metavar="NAME|FILE",
+                   help="a built-in name (see 'mba scenarios') or a scenario .toml file")
+
+
+def _world_options(p, what):
+    """Overrides of the scenario's world settings, shared by world and train."""
+    p.add_argument("--bump-mode", choices=("backward", "rewind", "none"), default=None,
+                   help="what a bump does (default: the scenario's)")
+    p.add_argument("--max-steps", type=int, default=None, metavar="N",
+                   help=f"cut {what} off after N control cycles (default: the scenario's)")
+    p.add_argument("--noise", type=float, default=None, metavar="CM",
+                   help="range-finder noise sigma in cm (default: the scenario's)")
+
+
+def cmd_scenarios(args):
+    """Print each built-in scenario: name and description."""
+    from .world.scenario import builtin_names, load_scenario
+
+    names = builtin_names()
+    width = max(len(n) for n in names)
+    for name in names:
+        print(f"{name:<{width}}  {load_scenario(name).description}")
+    return 0
+
+
+def cmd_world(args):
+    """Draw a scenario, optionally after a reference-policy run."""
+    from hdl.contract.fileio import atomic_write_bytes, atomic_write_text
+    from .world.plot import FIGURE_FORMATS, animate_run, figure_bytes, plot_run
+
+    out = Path(args.out)
+    fmt = FIGURE_FORMATS.get(out.suffix.lower())
+    if fmt is None:
+        raise MbaError(f"--out '{args.out}': unsupported picture format; allowed: a file "
+                       f"name ending in {' or '.join(FIGURE_FORMATS)}")
+    if args.gif is not None and Path(args.gif).suffix.lower() != ".gif":
+        raise MbaError(f"--gif '{args.gif}': an animation is a GIF; allowed: a file name "
+                       "ending in .gif")
+    if (args.gif or args.metrics) and not args.drive:
+        raise MbaError("--gif and --metrics need --drive (there is no run to show otherwise)")
+    if args.max_steps is not None and args.max_steps < 1:
+        raise MbaError(f"--max-steps {args.max_steps} is out of range; allowed: >= 1")
+    if args.noise is not None and not args.noise >= 0:
+        raise MbaError(f"--noise {args.noise} is out of range; allowed: >= 0 (cm)")
+
+    from .world.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    if not args.drive:
+        atomic_write_bytes(out, figure_bytes(plot_run(scenario), fmt))
+        print(f"wrote {out}")
+        return 0
+
+    from .world.reference import ReferencePolicy
+    from .world.sensors import SensorParams
+    from .world.world import World
+
+    sensors = None
+    if args.noise is not None:
+        sensors = SensorParams(noise_sigma=args.noise, dropout=scenario.dropout)
+    world = World(scenario, seed=args.seed, bump_mode=args.bump_mode,
+                  max_steps=args.max_steps, sensors=sensors)
+    policy = ReferencePolicy(scenario.task)
+    info = world.observe()
+    while not info.done:
+        info = world.step(policy(info))
+    metrics = world.metrics()
+    atomic_write_bytes(out, figure_bytes(plot_run(world=world), fmt))
+    print(metrics.summary())
+    print(f"wrote {out}")
+    if args.gif:
+        gif, n = animate_run(world)
+        atomic_write_bytes(args.gif, gif)
+        print(f"wrote {args.gif} ({n} frames)")
+    if args.metrics:
+        atomic_write_text(args.metrics, json.dumps(metrics.as_dict(), indent=2) + "\n")
+        print(f"wrote {args.metrics}")
+    return 0
+
+
+def cmd_train(args):
+    """Train, print a summary, write the checkpoint."""
+    from .train import train
+
+    if args.episodes < 1:
+        raise MbaError(f"--episodes {args.episodes} is out of range; allowed: >= 1")
+    if args.max_steps is not None and args.max_steps < 1:
+        raise MbaError(f"--max-steps {args.max_steps} is out of range; allowed: >= 1")
+    if args.noise is not None and not args.noise >= 0:
+        raise MbaError(f"--noise {args.noise} is out of range; allowed: >= 0 (cm)")
+    if args.seed is not None and not 0 <= args.seed < 2 ** 63:
+        raise MbaError(f"--seed {args.seed} is out of range; allowed: 0 <= S < 2**63")
+    out = Path(args.out)
+    if out.is_dir():
+        raise MbaError(f"--out '{args.out}' is a directory; allowed: a checkpoint file name")
+    res = train(args.scenario, args.episodes, seed=args.seed, config=args.config,
+                checkpoint=args.checkpoint, backend=args.backend, bump_mode=args.bump_mode,
+                max_steps=args.max_steps, noise_sigma=args.noise,
+                progress=not args.quiet and sys.stderr.isatty(), out=out)
+    h = res.history
+    last = h[-min(len(h), 20):]
+    reached = sum(e["reached"] for e in last)
+    mean_steps = sum(e["steps"] for e in last) / len(last)
+    bumps = sum(e["bumps"] for e in last) / len(last)
+    neurons = " ".join(f"{k}={v}" for k, v in res.agent.neurons_used().items() if v)
+    print(f"trained {len(h)} episodes ({res.info['episodes']} in all) in {res.seconds:.1f} s, "
+          f"{res.steps} steps ({res.steps / max(res.seconds, 1e-9):.0f}/s); last {len(last)}: "
+          f"reached {reached}/{len(last)}, mean steps {mean_steps:.0f}, mean bumps {bumps:.2f}")
+    print(f"neurons in use: {neurons}")
+    print(f"wrote {out}")
+    return 0
+
+
+
+def cmd_run(args):
+    from .run import run
+    s = run(args.scenario, args.backend, seed=args.seed, checkpoint=args.checkpoint,
+            config=args.config, steps=args.steps, learn=not args.no_learn, waves=args.waves,
+            out_dir=args.out, build_dir=args.build_dir)
+    rows = [("scenario", s["scenario"]), ("backend", s["backend"]), ("seed", s["seed"]),
+            ("reached goal", "yes" if s["reached_goal"] else "no"), ("steps", s["steps"]),
+            ("bumps", s["bumps"]), ("path length", f"{s['path_length_cm']:.0f} cm"),
+            ("min clearance", f"{s['min_clearance_cm']:.0f} cm"),
+            ("final goal distance", f"{s['final_goal_distance_cm']:.0f} cm"),
+            ("categories", " ".join(f"{k}={v}" for k, v in s["categories"].items())),
+            ("decoder trace", s["decoder_trace_sha256"][:16]),
+            ("speed", f"{s['steps_per_s']} steps/s ({s['wall_s']} s)")]
+    if "cycles_per_step" in s:
+        rows.append(("cycles per step", s["cycles_per_step"]))
+    width = max(len(k) for k, _ in rows)
+    for k, v in rows:
+        print(f"{k:<{width}}  {v}")
+    print(f"wrote {args.out}/summary.json, trace.csv, trajectory.png")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

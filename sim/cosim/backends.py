@@ -1,0 +1,80 @@
+"""Decoder backends by name: each is a register bus that the firmware's driver uses.
+
+``model``      the bit-exact golden model (:mod:`hdl.contract.model`)
+``amaranth``   the RTL in Amaranth's simulator (:mod:`hdl.sim_backend`)
+``icarus``     the generated Verilog under cocotb and Icarus (:mod:`sim.cosim`)
+``verilator``  the generated Verilog under cocotb and Verilator
+
+The cocotb backends run inside the simulator's process: the firmware goes there
+(``sim.cosim``), so :func:`open_bus` offers only the in-process ones.
+"""
+
+from firmware.agent import Agent, check_declarations
+from firmware.config import AgentConfig
+from firmware.driver import run_ops
+from firmware.modules import MBA
+from hdl.contract.errors import MbaError
+from ..loop import agent_shapes
+
+__all__ = ["BACKENDS", "IN_PROCESS_BACKENDS", "open_bus", "open_buses", "make_agent",
+           "CountingBus"]
+
+BACKENDS = ("model", "amaranth", "icarus", "verilator")
+#: Backends :func:`open_buses` can open in this process.
+IN_PROCESS_BACKENDS = ("model", "amaranth")
+
+
+def open_bus(name, params, *, learning=None, waves=None):
+    """A fresh decoder of shape ``params`` on backend ``name``, as a register bus."""
+    if name == "model":
+        from hdl.contract.model import ArmDecoderModel
+        return ArmDecoderModel(params, learning=learning)
+    if name == "amaranth":
+        from hdl.sim_backend import AmaranthBus
+        return AmaranthBus(params, learning=learning, vcd=waves)
+    if name in ("icarus", "verilator"):
+        raise MbaError(f"backend {name!r} runs inside a cocotb simulation, not in this process")
+    raise MbaError(f"unknown backend {name!r}: choose one of {', '.join(BACKENDS)}")
+
+
+def open_buses(backend, shapes, *, waves=None):
+    """One fresh decoder per shape on an in-process backend (``model`` or ``amaranth``)."""
+    if backend not in IN_PROCESS_BACKENDS:
+        raise MbaError(f"backend {backend!r} cannot run the closed loop in this process; "
+                       f"allowed: {', '.join(IN_PROCESS_BACKENDS)}")
+    buses = []
+    for k, shape in enumerate(shapes):
+        vcd = None if waves is None else f"{waves}.{k}.vcd"
+        buses.append(open_bus(backend, shape, waves=vcd))
+    return buses
+
+
+def make_agent(backend="model", config=None, modules=MBA, *, waves=None):
+    """An :class:`~firmware.agent.Agent` with fresh decoders on ``backend``."""
+    config = config if config is not None else AgentConfig()
+    modules = tuple(modules)
+    check_declarations(modules)
+    return Agent(open_buses(backend, agent_shapes(config, modules), waves=waves), config, modules)
+
+
+class CountingBus:
+    """Counts the register accesses that pass through to ``bus``."""
+
+    def __init__(self, bus):
+        self.bus = bus
+        self.accesses = 0
+
+    def read(self, addr):
+        self.accesses += 1
+        return self.bus.read(addr)
+
+    def write(self, addr, data, strb=0xF):
+        self.accesses += 1
+        return self.bus.write(addr, data, strb)
+
+    def wait_idle(self):
+        self.bus.wait_idle()
+
+    def batch(self, ops):
+        self.accesses += sum(op[0] != "wait" for op in ops)
+        return run_ops(self.bus, ops)

@@ -1,0 +1,92 @@
+"""``mba run --backend icarus|verilator``: the closed loop inside a cocotb simulation
+of the coprocessor (one decoder per behaviour module).
+
+:func:`run_job` (in the CLI's process) builds the coprocessor's Verilog for the
+agent's decoder shapes and runs this module as a cocotb test. In the simulator's
+process the world and the firmware run in a greenlet (:func:`~.testbench.run_sync`);
+the firmware reaches the RTL only through its drivers, over the AXI4-Lite bus model
+(:class:`~.testbench.RegisterManager`, one awaited edge a transaction and one visit to
+the simulator a decode), at the decoders' bases
+k * 0x1000 (:func:`sim.loop.run_with_agent` does the rest and writes the outputs).
+"""
+
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+JOB_ENV = "MBA_RUN_JOB"
+TOPLEVEL = "mba_coprocessor"
+
+
+def run_job(sim, scenario, *, seed, checkpoint, config, steps, learn, waves, out_dir,
+            build_dir=None):
+    from hdl.contract.errors import MbaError
+    from hdl.verilog import write_coprocessor_verilog
+    from ..loop import agent_config, agent_shapes
+    from . import runner
+    cfg = agent_config(checkpoint, config)
+    shapes = agent_shapes(cfg)
+    out = Path(out_dir).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    scen = str(Path(scenario).resolve()) if Path(scenario).suffix == ".toml" else scenario
+    with tempfile.TemporaryDirectory(prefix="mba-run-") as tmp:
+        job = Path(tmp) / "job.json"
+        job.write_text(json.dumps({
+            "scenario": scen, "seed": seed,
+            "checkpoint": str(Path(checkpoint).resolve()) if checkpoint else None,
+            "config": str(Path(config).resolve()) if config else None,
+            "steps": steps, "learn": learn, "out_dir": str(out), "backend": sim}))
+        name = "coprocessor-" + "-".join(runner.shape_id(p) for p in shapes)
+        if len(name) > 120:
+            import hashlib
+            name = "coprocessor-" + hashlib.sha256(name.encode()).hexdigest()[:16]
+        built = runner.build(shapes[0], sim, build_root=Path(build_dir or tmp), waves=waves,
+                             toplevel=TOPLEVEL, name=name, hdl_clock=True,
+                             verilog_fn=lambda p: write_coprocessor_verilog(p, shapes,
+                                                                            name=TOPLEVEL))
+        try:
+            runner.run(built, "sim.cosim.closed_loop", test_dir=Path(__file__).parent,
+                       extra_env={JOB_ENV: str(job), **runner.JOB_LOG_ENV},
+                       waves=waves)
+        except SystemExit:
+            raise MbaError(f"the {sim} co-simulation failed; its log is above") from None
+        if waves:
+            for f in sorted(Path(built.build_dir).glob("*.fst")) + \
+                    sorted(Path(built.build_dir).glob("*.vcd")):
+                shutil.copyfile(f, out / f.name)
+        return json.loads((out / "summary.json").read_text())
+
+
+try:
+    import cocotb
+except ImportError:  # pragma: no cover
+    cocotb = None
+
+if cocotb is not None and os.environ.get(JOB_ENV):
+    @cocotb.test()
+    async def closed_loop(dut):
+        from cocotb.utils import get_sim_time
+
+        from firmware.agent import Agent
+        from ..loop import agent_config, load_agent_state, run_with_agent
+        from .testbench import CLOCK_NS, BlockingBus, DecoderTestbench, RegisterManager, run_sync
+        job = json.loads(Path(os.environ[JOB_ENV]).read_text())
+        tb = DecoderTestbench(dut)
+        await tb.start(axi=False)
+        manager = RegisterManager(dut)
+
+        def body():
+            bus = BlockingBus(manager)
+            cfg = agent_config(job["checkpoint"], job["config"])
+            agent = Agent(bus, cfg)
+            if job["checkpoint"]:
+                load_agent_state(agent, job["checkpoint"])
+            return run_with_agent(
+                agent, job["scenario"], backend=job["backend"], seed=job["seed"],
+                steps=job["steps"], learn=job["learn"], out_dir=job["out_dir"],
+                bus_counter=lambda: bus.accesses,
+                cycle_counter=lambda: get_sim_time("ns") / CLOCK_NS)
+
+        await run_sync(body)
