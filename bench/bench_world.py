@@ -25,8 +25,8 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from sim.world import BUILTIN_SCENARIOS, ReferencePolicy, World  # noqa: E402
-from sim.world.reference import run_reference  # noqa: E402
+from sim.reference import ReferencePolicy, run_reference  # noqa: E402
+from sim.world import BUILTIN_SCENARIOS, World  # noqa: E402
 
 GOAL = 20_000
 

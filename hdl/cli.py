@@ -2,6 +2,8 @@
 or of the coprocessor, the xc2v2000 synthesis estimate, the ISE build plan of a board,
 and the register map."""
 
+import sys
+
 from .contract.options import (add_decoder_options, add_learning_options,
                                learning_from_args, params_from_args)
 from .contract.errors import MbaError

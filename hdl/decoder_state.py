@@ -288,7 +288,7 @@ class DecoderState(wiring.Component):
 
         # Address decoding. The registers other than ACTIVE lie in the first 256 bytes
         # (64 words, selected by addr[2:8]); ACTIVE is the upper half of the window.
-        fixed = [r for r in rm if not r.name.startswith("ACTIVE")]
+        fixed = [r for r in rm if r.kind != "ACTIVE"]
         assert all(r.offset < _FIXED_BYTES for r in fixed) and OFF_ACTIVE >= _FIXED_BYTES
         widx = addr[2:8]
         low_ok = Signal()          # word aligned and inside the first 256 bytes
@@ -309,103 +309,88 @@ class DecoderState(wiring.Component):
             """This request addresses register ``name`` (given ``low_ok``)."""
             return low_ok & (widx == (rm[name].offset >> 2))
 
-        def read_value(name):
-            """The word a read of register ``name`` returns."""
-            r = rm[name]
-            if name == "ID":
-                return C(ID_VALUE, 32)
-            if name == "CONFIG0":
-                return C(r.pack(NEURONS=p.neurons, DIMS=p.dims, LANES=p.lanes), 32)
-            if name == "CONFIG1":
-                return C(r.pack(WIDTH=p.width, CENTRE_FRAC=p.centre_frac, T_BITS=p.tw), 32)
-            if name == "CTRL":
-                return _pack(r, AUTOSTART=autostart, IRQ_EN=irq_en)
-            if name == "STATUS":
-                return _pack(r, BUSY=self.busy, DONE=done, CREATED=created, PRUNED=pruned,
-                             FULL=full, USED=used)
-            if name == "RESULT":
-                return _pack(r, COUNT=count)
-            if name == "EVENTS":
-                return _pack(r, CREATED=Mux(created, created_idx, INDEX_NONE),
-                             PRUNED=Mux(pruned, pruned_idx, INDEX_NONE))
-            if name == "CYCLES":
-                return cycles
-            if name == "LFSR":
-                return pruning.state
-            if name == "T_INI":
-                return t_ini
-            if name == "T_MIN":
-                return t_min
-            if name == "PR_MIN":
-                return pr_min
-            if name == "RATES":
-                return _pack(r, ALPHA_SHIFT=alpha_shift, GAMMA_SHIFT=gamma_shift,
-                             ETA_SHIFT=eta_shift)
-            if name == "PRUNE_AT":
-                return prune_at
-            if name == "DECODES":
-                return decodes
-            if name == "TABLE_INDEX":
-                return table_index
-            if name == "TABLE_CTRL":
-                return C(0, 32)
-            if name == "TABLE_VALID":
-                return shadow.valid
-            if name == "TABLE_T":
-                return shadow.t
-            if name == "TABLE_PR":
-                return shadow.pr
-            if name.startswith("TABLE_C"):
-                return shadow.c[int(name[7:])]
-            if name.startswith("INPUT"):
-                kk = int(name[5:])
-                hi = raw[2 * kk + 1].as_unsigned() if 2 * kk + 1 < n else C(0, 16)
-                return Cat(raw[2 * kk].as_unsigned(), hi)
-            if name.startswith("NORM_OFFSET"):
-                return offset[int(name[11:])].as_unsigned()
-            if name.startswith("NORM_SCALE"):
-                return scale[int(name[10:])]
-            raise AssertionError(name)
+        # One table by register kind (an array's elements share a kind and differ in
+        # their index, regmap.Register): what a read returns, and the (sync, comb)
+        # statements a write of ``bus.wdata`` makes. The bus logic below walks the map
+        # by offset and takes each register's entries from here.
+        def f(r, fname):
+            fld = r.field(fname)
+            return word[fld.lsb:fld.lsb + fld.width]
 
-        def write_effects(name):
-            """Statements that a write of ``bus.wdata`` to register ``name`` makes."""
-            r = rm[name]
-            f = lambda fname: word[r.field(fname).lsb:r.field(fname).lsb + r.field(fname).width]
-            if name == "CTRL":
-                return [autostart.eq(f("AUTOSTART")), irq_en.eq(f("IRQ_EN"))], \
-                       [clear.eq(f("CLEAR")), start.eq(f("START") & ~f("CLEAR"))]
-            if name == "LFSR":
-                return [], [pruning.seed_en.eq(1), pruning.seed.eq(f("STATE"))]
-            simple = {"T_INI": t_ini, "T_MIN": t_min, "PR_MIN": pr_min, "PRUNE_AT": prune_at}
-            if name in simple:
-                return [simple[name].eq(f("VALUE"))], []
-            if name == "RATES":
-                return [alpha_shift.eq(f("ALPHA_SHIFT")), gamma_shift.eq(f("GAMMA_SHIFT")),
-                        eta_shift.eq(f("ETA_SHIFT"))], []
-            if name == "TABLE_VALID":
-                return [shadow.valid.eq(f("VALID"))], []
-            if name == "TABLE_T":
-                return [shadow.t.eq(f("VALUE"))], []
-            if name == "TABLE_PR":
-                return [shadow.pr.eq(f("VALUE"))], []
-            if name.startswith("TABLE_C"):
-                return [shadow.c[int(name[7:])].eq(f("VALUE"))], []
-            if name.startswith("INPUT"):
-                kk = int(name[5:])
-                sync = [raw[2 * kk].eq(f("LO"))]
-                if 2 * kk + 1 < n:
-                    sync.append(raw[2 * kk + 1].eq(f("HI")))
-                comb = [start.eq(autostart)] if kk == p.input_words - 1 else []
-                return sync, comb
-            if name.startswith("NORM_OFFSET"):
-                return [offset[int(name[11:])].eq(f("VALUE"))], []
-            if name.startswith("NORM_SCALE"):
-                return [scale[int(name[10:])].eq(f("VALUE"))], []
-            raise AssertionError(name)
+        def input_word(k):
+            hi = raw[2 * k + 1].as_unsigned() if 2 * k + 1 < n else C(0, 16)
+            return Cat(raw[2 * k].as_unsigned(), hi)
+
+        def input_write(r, k):
+            sync = [raw[2 * k].eq(f(r, "LO"))]
+            if 2 * k + 1 < n:
+                sync.append(raw[2 * k + 1].eq(f(r, "HI")))
+            comb = [start.eq(autostart)] if k == p.input_words - 1 else []
+            return sync, comb
+
+        readers = {
+            "ID": lambda r, k: C(ID_VALUE, 32),
+            "CONFIG0": lambda r, k: C(r.pack(NEURONS=p.neurons, DIMS=p.dims, LANES=p.lanes), 32),
+            "CONFIG1": lambda r, k: C(r.pack(WIDTH=p.width, CENTRE_FRAC=p.centre_frac,
+                                             T_BITS=p.tw), 32),
+            "CTRL": lambda r, k: _pack(r, AUTOSTART=autostart, IRQ_EN=irq_en),
+            "STATUS": lambda r, k: _pack(r, BUSY=self.busy, DONE=done, CREATED=created,
+                                         PRUNED=pruned, FULL=full, USED=used),
+            "RESULT": lambda r, k: _pack(r, COUNT=count),
+            "EVENTS": lambda r, k: _pack(r, CREATED=Mux(created, created_idx, INDEX_NONE),
+                                         PRUNED=Mux(pruned, pruned_idx, INDEX_NONE)),
+            "CYCLES": lambda r, k: cycles,
+            "LFSR": lambda r, k: pruning.state,
+            "T_INI": lambda r, k: t_ini,
+            "T_MIN": lambda r, k: t_min,
+            "PR_MIN": lambda r, k: pr_min,
+            "RATES": lambda r, k: _pack(r, ALPHA_SHIFT=alpha_shift, GAMMA_SHIFT=gamma_shift,
+                                        ETA_SHIFT=eta_shift),
+            "PRUNE_AT": lambda r, k: prune_at,
+            "DECODES": lambda r, k: decodes,
+            "TABLE_INDEX": lambda r, k: table_index,
+            "TABLE_CTRL": lambda r, k: C(0, 32),
+            "TABLE_VALID": lambda r, k: shadow.valid,
+            "TABLE_T": lambda r, k: shadow.t,
+            "TABLE_PR": lambda r, k: shadow.pr,
+            "TABLE_C": lambda r, k: shadow.c[k],
+            "INPUT": lambda r, k: input_word(k),
+            "NORM_OFFSET": lambda r, k: offset[k].as_unsigned(),
+            "NORM_SCALE": lambda r, k: scale[k],
+        }
+        # TABLE_INDEX and TABLE_CTRL start a table read; the bus logic does them.
+        writers = {
+            "CTRL": lambda r, k: ([autostart.eq(f(r, "AUTOSTART")), irq_en.eq(f(r, "IRQ_EN"))],
+                                  [clear.eq(f(r, "CLEAR")),
+                                   start.eq(f(r, "START") & ~f(r, "CLEAR"))]),
+            "LFSR": lambda r, k: ([], [pruning.seed_en.eq(1), pruning.seed.eq(f(r, "STATE"))]),
+            "T_INI": lambda r, k: ([t_ini.eq(f(r, "VALUE"))], []),
+            "T_MIN": lambda r, k: ([t_min.eq(f(r, "VALUE"))], []),
+            "PR_MIN": lambda r, k: ([pr_min.eq(f(r, "VALUE"))], []),
+            "PRUNE_AT": lambda r, k: ([prune_at.eq(f(r, "VALUE"))], []),
+            "RATES": lambda r, k: ([alpha_shift.eq(f(r, "ALPHA_SHIFT")),
+                                    gamma_shift.eq(f(r, "GAMMA_SHIFT")),
+                                    eta_shift.eq(f(r, "ETA_SHIFT"))], []),
+            "TABLE_VALID": lambda r, k: ([shadow.valid.eq(f(r, "VALID"))], []),
+            "TABLE_T": lambda r, k: ([shadow.t.eq(f(r, "VALUE"))], []),
+            "TABLE_PR": lambda r, k: ([shadow.pr.eq(f(r, "VALUE"))], []),
+            "TABLE_C": lambda r, k: ([shadow.c[k].eq(f(r, "VALUE"))], []),
+            "INPUT": input_write,
+            "NORM_OFFSET": lambda r, k: ([offset[k].eq(f(r, "VALUE"))], []),
+            "NORM_SCALE": lambda r, k: ([scale[k].eq(f(r, "VALUE"))], []),
+        }
+
+        def read_value(r):
+            """The word a read of register ``r`` returns."""
+            return readers[r.kind](r, r.index)
+
+        def write_effects(r):
+            """Statements that a write of ``bus.wdata`` to register ``r`` makes."""
+            return writers[r.kind](r, r.index)
 
         # The read data: a mux tree over the word index in which unmapped words are
         # don't-cares (an unmapped read returns 0 through the error path below).
-        fixed_word = _mux_tree({r.offset >> 2: read_value(r.name) for r in fixed}, widx)
+        fixed_word = _mux_tree({r.offset >> 2: read_value(r) for r in fixed}, widx)
         kword = addr[2:11]         # ACTIVE word index (addr[11] is set in ACTIVE)
         act_lo = Mux((kword << 1) < count, act_lo, INDEX_NONE)
         act_hi = Mux((kword << 1) + 1 < count, act_hi, INDEX_NONE)
@@ -433,11 +418,11 @@ class DecoderState(wiring.Component):
                     if r.access == "ro":
                         continue
                     with m.If(hit(r.name)):
-                        if r.name == "TABLE_INDEX":
+                        if r.kind == "TABLE_INDEX":
                             idx = word[:16]
                             m.d.comb += table_rd_idx.eq(idx)
                             m.d.sync += [table_index.eq(idx), stage.eq(2)]
-                        elif r.name == "TABLE_CTRL":
+                        elif r.kind == "TABLE_CTRL":
                             commit = word[r.field("COMMIT").lsb]
                             nxt = word[r.field("NEXT").lsb]
                             m.d.comb += table_wr.eq(commit)
@@ -448,7 +433,7 @@ class DecoderState(wiring.Component):
                                 m.d.sync += [table_index.eq(new_idx), stage.eq(2)]
                                 m.d.comb += table_rd_idx.eq(new_idx)
                         else:
-                            sync, comb = write_effects(r.name)
+                            sync, comb = write_effects(r)
                             m.d.sync += sync
                             m.d.comb += comb
         return m

@@ -178,7 +178,7 @@ def cmd_world(args):
         print(f"wrote {out}")
         return 0
 
-    from .world.reference import ReferencePolicy
+    from .reference import ReferencePolicy
     from .world.sensors import SensorParams
     from .world.world import World
 

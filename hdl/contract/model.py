@@ -14,6 +14,8 @@ The model finishes a decode at once (it is never BUSY) and reports the cycle cou
 that the RTL takes, from the spec's formula.
 """
 
+import functools
+
 import numpy as np
 
 from .lfsr import lfsr_next, lfsr_seed
@@ -77,21 +79,12 @@ class ArmDecoderModel:
         self.params = params or DecoderParams()
         self.map = register_map(self.params)
         self._learning = learning or LearningParams()
-        self._fast_paths()
-        self.reset()
-
-    def _fast_paths(self):
-        """Offsets of the registers that every decode touches, and their field
-        positions from the map: read and written without the generic field walk."""
-        m = self.map
-        st = {f.name: f.lsb for f in m["STATUS"].fields}
+        # Field positions of the registers every decode reads, from the map.
+        st = {f.name: f.lsb for f in self.map["STATUS"].fields}
         self._st = (st["DONE"], st["CREATED"], st["PRUNED"], st["FULL"], st["USED"])
-        self._ev = tuple(f.lsb for f in m["EVENTS"].fields)      # CREATED, PRUNED
-        self._fast_read = {m.addr("STATUS"): self._read_status,
-                           m.addr("EVENTS"): self._read_events}
-        for k in range(self.params.active_words):
-            self._fast_read[m.addr(f"ACTIVE{k}")] = lambda k=k: self._read_active(k)
-        self._input_addr = {m.addr(f"INPUT{k}"): k for k in range(self.params.input_words)}
+        self._ev = tuple(f.lsb for f in self.map["EVENTS"].fields)      # CREATED, PRUNED
+        self._registers = self._register_table()
+        self.reset()
 
     # ------------------------------------------------------------------ state
     def reset(self):
@@ -255,78 +248,17 @@ class ArmDecoderModel:
 
     def read(self, addr):
         """An AXI4-Lite read: ``(data, resp)``."""
-        fast = self._fast_read.get(addr)
-        if fast is not None:
-            return fast(), OKAY
-        reg = self.map.by_offset.get(addr)
-        if reg is None:
+        entry = self._registers.get(addr)
+        if entry is None:
             return 0, SLVERR
-        return self._read_reg(reg.name), OKAY
+        return entry[0](), OKAY
 
     def write(self, addr, data, strb=0xF):
         """An AXI4-Lite write: ``resp``. Errors change nothing."""
-        k = self._input_addr.get(addr)
-        if k is not None and strb == 0xF:
-            self._write_input(k, data)
-            return OKAY
-        reg = self.map.by_offset.get(addr)
-        if reg is None or reg.access == "ro" or strb != 0xF:
+        entry = self._registers.get(addr)
+        if entry is None or entry[1] is None or strb != 0xF:
             return SLVERR
-        data &= 0xFFFFFFFF
-        name = reg.name
-        p = self.params
-        val = {f.name: f.get(data) for f in reg.fields}
-        if name == "TABLE_INDEX" and val["INDEX"] >= p.neurons:
-            return SLVERR
-        if name == "CTRL":
-            self.autostart = bool(val["AUTOSTART"])
-            self.irq_en = bool(val["IRQ_EN"])
-            if val["CLEAR"]:
-                self.clear()
-            elif val["START"]:
-                self.decode()
-        elif name == "LFSR":
-            self.lfsr = lfsr_seed(data)
-        elif name == "T_INI":
-            self.t_ini = val["VALUE"]
-        elif name == "T_MIN":
-            self.t_min = val["VALUE"]
-        elif name == "PR_MIN":
-            self.pr_min = val["VALUE"]
-        elif name == "RATES":
-            self.alpha_shift, self.gamma_shift = val["ALPHA_SHIFT"], val["GAMMA_SHIFT"]
-            self.eta_shift = val["ETA_SHIFT"]
-        elif name == "PRUNE_AT":
-            self.prune_at = val["VALUE"]
-        elif name == "TABLE_INDEX":
-            self.table_index = val["INDEX"]
-            self.shadow = self._load(self.table_index)
-        elif name == "TABLE_CTRL":
-            if val["COMMIT"]:
-                v, t, pr, c = self.shadow
-                self.set_neuron(self.table_index, v, t, pr, c)
-            if val["NEXT"]:
-                self.table_index = (self.table_index + 1) % p.neurons
-                self.shadow = self._load(self.table_index)
-        elif name == "TABLE_VALID":
-            self.shadow[0] = bool(val["VALID"])
-        elif name == "TABLE_T":
-            self.shadow[1] = val["VALUE"]
-        elif name == "TABLE_PR":
-            self.shadow[2] = val["VALUE"]
-        elif name.startswith("TABLE_C"):
-            c = list(self.shadow[3])
-            c[int(name[7:])] = val["VALUE"]
-            self.shadow[3] = tuple(c)
-        elif name.startswith("INPUT"):
-            self._write_input(int(name[5:]), data)
-        elif name.startswith("NORM_OFFSET"):
-            self.norm_offset[int(name[11:])] = val["VALUE"]
-        elif name.startswith("NORM_SCALE"):
-            self.norm_scale[int(name[10:])] = val["VALUE"]
-        else:  # pragma: no cover - the map and this switch must agree
-            raise AssertionError(f"unhandled register {name}")
-        return OKAY
+        return entry[1](data & 0xFFFFFFFF)
 
     def _write_input(self, k, data):
         """INPUTk: raw inputs 2k (bits 15:0) and 2k+1 (31:16), signed; AUTOSTART."""
@@ -356,63 +288,138 @@ class ArmDecoderModel:
         hi = a[2 * k + 1] if 2 * k + 1 < len(a) else INDEX_NONE
         return lo | (hi << 16)
 
-    def _read_reg(self, name):
+    def _register_table(self):
+        """One dispatch table by offset: ``offset -> (read(), write(word) -> resp)``.
+
+        Readers and writers are chosen by the register's kind and get its index (its
+        element of an array: ``INPUT3`` is kind ``INPUT``, index 3; see
+        :class:`~.regmap.Register`); a writer gets the written fields. ``ro`` registers
+        have no writer (a write gets SLVERR). A register of the map that this table
+        does not know fails here, when the model is built.
+        """
         p = self.params
-        reg = self.map[name]
-        last = self.last
-        if name == "ID":
-            return ID_VALUE
-        if name == "CONFIG0":
-            return reg.pack(NEURONS=p.neurons, DIMS=p.dims, LANES=p.lanes)
-        if name == "CONFIG1":
-            return reg.pack(WIDTH=p.width, CENTRE_FRAC=p.centre_frac, T_BITS=p.tw)
-        if name == "CTRL":
-            return reg.pack(AUTOSTART=int(self.autostart), IRQ_EN=int(self.irq_en))
-        if name == "STATUS":
-            return self._read_status()
-        if name == "RESULT":
-            return reg.pack(COUNT=len(last.active))
-        if name == "EVENTS":
-            return self._read_events()
-        if name == "CYCLES":
-            return last.cycles
-        if name == "LFSR":
-            return self.lfsr
-        if name == "T_INI":
-            return self.t_ini
-        if name == "T_MIN":
-            return self.t_min
-        if name == "PR_MIN":
-            return self.pr_min
-        if name == "RATES":
-            return reg.pack(ALPHA_SHIFT=self.alpha_shift, GAMMA_SHIFT=self.gamma_shift,
-                            ETA_SHIFT=self.eta_shift)
-        if name == "PRUNE_AT":
-            return self.prune_at
-        if name == "DECODES":
-            return self.decodes
-        if name == "TABLE_INDEX":
-            return self.table_index
-        if name == "TABLE_CTRL":
-            return 0
-        if name == "TABLE_VALID":
-            return int(self.shadow[0])
-        if name == "TABLE_T":
-            return self.shadow[1]
-        if name == "TABLE_PR":
-            return self.shadow[2]
-        if name.startswith("TABLE_C"):
-            return self.shadow[3][int(name[7:])]
-        if name.startswith("INPUT"):
-            k = int(name[5:])
-            word = self.raw[2 * k] & 0xFFFF
-            if 2 * k + 1 < p.dims:
-                word |= (self.raw[2 * k + 1] & 0xFFFF) << 16
-            return word
-        if name.startswith("NORM_OFFSET"):
-            return self.norm_offset[int(name[11:])] & 0xFFFF
-        if name.startswith("NORM_SCALE"):
-            return self.norm_scale[int(name[10:])]
-        if name.startswith("ACTIVE"):
-            return self._read_active(int(name[6:]))
-        raise AssertionError(f"unhandled register {name}")  # pragma: no cover
+        m = self.map
+        readers = {
+            "ID": lambda k: ID_VALUE,
+            "CONFIG0": lambda k: m["CONFIG0"].pack(NEURONS=p.neurons, DIMS=p.dims,
+                                                   LANES=p.lanes),
+            "CONFIG1": lambda k: m["CONFIG1"].pack(WIDTH=p.width, CENTRE_FRAC=p.centre_frac,
+                                                   T_BITS=p.tw),
+            "CTRL": lambda k: m["CTRL"].pack(AUTOSTART=int(self.autostart),
+                                             IRQ_EN=int(self.irq_en)),
+            "STATUS": lambda k: self._read_status(),
+            "RESULT": lambda k: m["RESULT"].pack(COUNT=len(self.last.active)),
+            "EVENTS": lambda k: self._read_events(),
+            "CYCLES": lambda k: self.last.cycles,
+            "LFSR": lambda k: self.lfsr,
+            "T_INI": lambda k: self.t_ini,
+            "T_MIN": lambda k: self.t_min,
+            "PR_MIN": lambda k: self.pr_min,
+            "RATES": lambda k: m["RATES"].pack(ALPHA_SHIFT=self.alpha_shift,
+                                               GAMMA_SHIFT=self.gamma_shift,
+                                               ETA_SHIFT=self.eta_shift),
+            "PRUNE_AT": lambda k: self.prune_at,
+            "DECODES": lambda k: self.decodes,
+            "TABLE_INDEX": lambda k: self.table_index,
+            "TABLE_CTRL": lambda k: 0,
+            "TABLE_VALID": lambda k: int(self.shadow[0]),
+            "TABLE_T": lambda k: self.shadow[1],
+            "TABLE_PR": lambda k: self.shadow[2],
+            "TABLE_C": lambda k: self.shadow[3][k],
+            "INPUT": self._read_input,
+            "NORM_OFFSET": lambda k: self.norm_offset[k] & 0xFFFF,
+            "NORM_SCALE": lambda k: self.norm_scale[k],
+            "ACTIVE": self._read_active,
+        }
+
+        def setter(attr, fname="VALUE"):
+            def write(k, val, data):
+                setattr(self, attr, val[fname])
+                return OKAY
+            return write
+
+        def shadow_setter(slot, fname="VALUE", cast=int):
+            def write(k, val, data):
+                self.shadow[slot] = cast(val[fname])
+                return OKAY
+            return write
+
+        def element_setter(attr):
+            def write(k, val, data):
+                getattr(self, attr)[k] = val["VALUE"]
+                return OKAY
+            return write
+
+        writers = {
+            "CTRL": self._write_ctrl,
+            "LFSR": self._write_lfsr,
+            "T_INI": setter("t_ini"),
+            "T_MIN": setter("t_min"),
+            "PR_MIN": setter("pr_min"),
+            "RATES": self._write_rates,
+            "PRUNE_AT": setter("prune_at"),
+            "TABLE_INDEX": self._write_table_index,
+            "TABLE_CTRL": self._write_table_ctrl,
+            "TABLE_VALID": shadow_setter(0, "VALID", bool),
+            "TABLE_T": shadow_setter(1),
+            "TABLE_PR": shadow_setter(2),
+            "TABLE_C": self._write_table_c,
+            "INPUT": lambda k, val, data: self._write_input(k, data) or OKAY,
+            "NORM_OFFSET": element_setter("norm_offset"),
+            "NORM_SCALE": element_setter("norm_scale"),
+        }
+
+        def bind_write(r):
+            if r.access == "ro":
+                return None
+            write = writers[r.kind]
+            return lambda data: write(r.index, r.unpack(data), data)
+
+        return {r.offset: (functools.partial(readers[r.kind], r.index), bind_write(r))
+                for r in m}
+
+    def _write_ctrl(self, k, val, data):
+        self.autostart = bool(val["AUTOSTART"])
+        self.irq_en = bool(val["IRQ_EN"])
+        if val["CLEAR"]:
+            self.clear()
+        elif val["START"]:
+            self.decode()
+        return OKAY
+
+    def _write_lfsr(self, k, val, data):
+        self.lfsr = lfsr_seed(data)
+        return OKAY
+
+    def _write_rates(self, k, val, data):
+        self.alpha_shift, self.gamma_shift = val["ALPHA_SHIFT"], val["GAMMA_SHIFT"]
+        self.eta_shift = val["ETA_SHIFT"]
+        return OKAY
+
+    def _write_table_index(self, k, val, data):
+        if val["INDEX"] >= self.params.neurons:
+            return SLVERR
+        self.table_index = val["INDEX"]
+        self.shadow = self._load(self.table_index)
+        return OKAY
+
+    def _write_table_ctrl(self, k, val, data):
+        if val["COMMIT"]:
+            v, t, pr, c = self.shadow
+            self.set_neuron(self.table_index, v, t, pr, c)
+        if val["NEXT"]:
+            self.table_index = (self.table_index + 1) % self.params.neurons
+            self.shadow = self._load(self.table_index)
+        return OKAY
+
+    def _write_table_c(self, k, val, data):
+        c = list(self.shadow[3])
+        c[k] = val["VALUE"]
+        self.shadow[3] = tuple(c)
+        return OKAY
+
+    def _read_input(self, k):
+        word = self.raw[2 * k] & 0xFFFF
+        if 2 * k + 1 < self.params.dims:
+            word |= (self.raw[2 * k + 1] & 0xFFFF) << 16
+        return word

@@ -52,11 +52,29 @@ class Field:
 
 @dataclass(frozen=True)
 class Register:
+    """One 32-bit register of the map.
+
+    ``kind`` and ``index`` say which register it is without parsing its name: an
+    element of an array (``INPUT3``) has the array's kind (``INPUT``) and its index
+    (3); any other register is its own kind, index 0. Whatever implements the map
+    (the golden model, the RTL) dispatches on them, by offset.
+    """
+
     name: str
     offset: int
     access: str          # "rw" | "ro"
     doc: str
     fields: tuple = field(default_factory=tuple)
+    kind: str = ""
+    index: int = 0
+
+    def __post_init__(self):
+        if not self.kind:
+            object.__setattr__(self, "kind", self.name)
+
+    @property
+    def in_array(self):
+        return self.kind != self.name
 
     def field(self, name):
         for f in self.fields:
@@ -95,12 +113,10 @@ class RegisterMap:
 
     def markdown(self):
         """The map as a Markdown table; arrays (``INPUT0``, ``INPUT1``, ...) as one row."""
-        import re
         groups = []
         index = {}
         for r in self.registers:
-            m = re.fullmatch(r"([A-Z_]+?)(\d+)", r.name)
-            base = m.group(1) if m and r.name not in ("CONFIG0", "CONFIG1") else None
+            base = r.kind if r.in_array else None
             if base and base in index:
                 groups[index[base]][1].append(r)
             else:
@@ -193,22 +209,23 @@ def register_map(params=None):
     ]
     for i in range(p.dims):
         regs.append(R(f"TABLE_C{i}", OFF_TABLE_C + 4 * i, "rw", "Centre coordinate C_j,k.",
-                      (F("VALUE", 0, cw, ""),)))
+                      (F("VALUE", 0, cw, ""),), kind="TABLE_C", index=i))
     for k in range(p.input_words):
         fs = [F("LO", 0, RAW_BITS, "raw input 2k (signed).", signed=True)]
         if 2 * k + 1 < p.dims:
             fs.append(F("HI", 16, RAW_BITS, "raw input 2k+1 (signed).", signed=True))
-        regs.append(R(f"INPUT{k}", OFF_INPUT + 4 * k, "rw", "Raw inputs, two per word.", tuple(fs)))
+        regs.append(R(f"INPUT{k}", OFF_INPUT + 4 * k, "rw", "Raw inputs, two per word.", tuple(fs),
+                      kind="INPUT", index=k))
     for i in range(p.dims):
         regs.append(R(f"NORM_OFFSET{i}", OFF_NORM + 8 * i, "rw", "Normaliser offset of input k (signed).",
-                      (F("VALUE", 0, RAW_BITS, "", signed=True),)))
+                      (F("VALUE", 0, RAW_BITS, "", signed=True),), kind="NORM_OFFSET", index=i))
         regs.append(R(f"NORM_SCALE{i}", OFF_NORM + 8 * i + 4, "rw",
                       "Normaliser gain of input k, 12 fraction bits (unsigned).",
-                      (F("VALUE", 0, SCALE_BITS, ""),)))
+                      (F("VALUE", 0, SCALE_BITS, ""),), kind="NORM_SCALE", index=i))
     for k in range(p.active_words):
         regs.append(R(f"ACTIVE{k}", OFF_ACTIVE + 4 * k, "ro",
                       "Active neuron indices 2k and 2k+1 of the last decode (0xFFFF past COUNT).",
-                      (F("LO", 0, 16, ""), F("HI", 16, 16, ""))))
+                      (F("LO", 0, 16, ""), F("HI", 16, 16, "")), kind="ACTIVE", index=k))
     return RegisterMap(regs)
 
 

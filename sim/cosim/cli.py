@@ -1,9 +1,5 @@
 """``mba decode`` and ``mba demo``: a decode stream on any backend from the command line."""
 
-import csv
-import io
-import json
-import sys
 from pathlib import Path
 
 from hdl.contract.errors import MbaError

@@ -6,7 +6,6 @@ World, StepInfo        the world and what one step reports (:mod:`sim.world.worl
 Scenario, load_scenario, builtin_names   scenario files (:mod:`sim.world.scenario`)
 RobotParams, SensorParams, URF_NAMES, URF_LAYOUT   the car and its range finders
 RunMetrics             run summary (:mod:`sim.world.metrics`)
-ReferencePolicy        hand-coded oracle controller (:mod:`sim.world.reference`)
 plot_run, figure_bytes, animate_run  pictures (:mod:`sim.world.plot`, imports
                        matplotlib lazily)
 WorldError             the world's user-facing error (:mod:`sim.world.errors`)
@@ -24,7 +23,6 @@ a decoder backend.
 
 from .errors import WorldError
 from .metrics import RunMetrics
-from .reference import ReferencePolicy
 from .robot import RobotParams
 from .scenario import (BUILTIN_SCENARIOS, BUMP_MODES, TASKS, Box, Scenario, Wall,
                        builtin_names, load_scenario, make_scenario, parse_scenario,
@@ -36,7 +34,7 @@ __all__ = [
     "World", "StepInfo", "Scenario", "Wall", "Box", "load_scenario", "parse_scenario",
     "scenario_from_dict", "make_scenario", "builtin_names", "BUILTIN_SCENARIOS", "TASKS", "BUMP_MODES",
     "RobotParams", "SensorParams", "URF_NAMES", "URF_LAYOUT", "FRONT_URFS", "RunMetrics",
-    "ReferencePolicy", "plot_run", "figure_bytes", "animate_run", "GYM_ENV_ID", "WorldError",
+    "plot_run", "figure_bytes", "animate_run", "GYM_ENV_ID", "WorldError",
 ]
 
 #: The gymnasium id registered on import.

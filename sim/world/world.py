@@ -436,6 +436,12 @@ class World:
     def step(self, y):
         """Advance one control period.
 
+        The period's phases, in order: :meth:`_drive` (wheel angle by eq. (14), the
+        bicycle model through pymunk's substeps), :meth:`_read` (the eight URFs),
+        :meth:`_back_up` while the backward model reverses, else :meth:`_detect_bump`,
+        :meth:`_record` (the track), :meth:`_rewind` after a bump in ``"rewind"``
+        mode, and :meth:`_check_goal`.
+
         Parameters
         ----------
         y : float
@@ -458,8 +464,31 @@ class World:
         y = float(y)
         if y != y:
             raise ValueError("steering command y is NaN")
-        p = self.params
         reversing = self._backing
+        touched = self._drive(y, reversing)
+        x, yy = self._body.position
+        psi = self._body.angle
+        self._steps += 1
+        readings = self._read(x, yy, psi)
+        if reversing:
+            bumped, kind = self._back_up(readings)
+        else:
+            bumped, kind = self._detect_bump(readings, touched)
+        self._record(x, yy, psi, kind, touched)
+        rewound = bumped and self.bump_mode == "rewind"
+        if rewound:
+            x, yy, psi, readings = self._rewind()
+        else:
+            self._path.append((x, yy, psi, self._phi))
+        self._check_goal(x, yy)
+        self._last = self._info(readings, x, yy, psi, bumped, touched, reversing, rewound)
+        return self._last
+
+    def _drive(self, y, reversing):
+        """One period of driving: the wheel angle (eq. 14; straight back while
+        reversing), then the bicycle model through pymunk's substeps. Returns whether
+        the car touched the geometry."""
+        p = self.params
         if reversing:
             phi = 0.0
             v = -p.reverse_speed
@@ -488,64 +517,74 @@ class World:
             space.step(dt)
             touched = touched or self._touch
         x, yy = body.position
-        psi = body.angle
-        self._steps += 1
         self._path_length += math.hypot(x - x0, yy - y0)
-        readings = self._read(x, yy, psi)
-        r_min = self.sensor_params.r_min
-        front = min(readings[FRONT_URFS[0]], readings[FRONT_URFS[1]], readings[FRONT_URFS[2]])
+        return touched
 
+    def _front(self, readings):
+        """The shortest of the front URFs that detect a bump (cm)."""
+        return min(readings[FRONT_URFS[0]], readings[FRONT_URFS[1]], readings[FRONT_URFS[2]])
+
+    def _back_up(self, readings):
+        """One step of the backward model: it ends at an obstacle behind, after
+        ``max_backup_steps``, or once the front is clear after ``min_backup_steps``.
+        Returns ``(bumped, kind)``: reversing never bumps."""
+        self._backward_steps += 1
+        self._backup_count += 1
+        n = self._backup_count
+        if (readings[REAR_URF] < self.sensor_params.r_min or self._touch_rear
+                or n >= self.max_backup_steps
+                or (n >= self.min_backup_steps and self._front(readings) > self.backup_clear)):
+            self._backing = False
+        return False, KIND_REVERSE
+
+    def _detect_bump(self, readings, touched):
+        """A bump: a front URF below r_min, or (``contact_bumps``) a touch. It is
+        counted, and in ``"backward"`` mode starts the backward model. Returns
+        ``(bumped, kind)``."""
+        cond = self._front(readings) < self.sensor_params.r_min or \
+            (touched and self.contact_bumps)
         bumped = False
-        rewound = False
         kind = KIND_DRIVE
-        if reversing:
-            kind = KIND_REVERSE
-            self._backward_steps += 1
-            self._backup_count += 1
-            n = self._backup_count
-            if (readings[REAR_URF] < r_min or self._touch_rear or n >= self.max_backup_steps
-                    or (n >= self.min_backup_steps and front > self.backup_clear)):
-                self._backing = False
-        else:
-            cond = front < r_min or (touched and self.contact_bumps)
-            if cond:
-                bumped = True
-                kind = KIND_BUMP
-                if self.bump_mode == "backward":
-                    self._bumps += 1
-                    self._backing = True
-                    self._backup_count = 0
-                    self._backward_episodes += 1
-                elif self.bump_mode == "rewind":
-                    self._bumps += 1
-                elif not self._prev_bump:  # "none": count rising edges only
-                    self._bumps += 1
-            self._prev_bump = cond
-        self._rec.append((x, yy, psi))
+        if cond:
+            bumped = True
+            kind = KIND_BUMP
+            if self.bump_mode == "backward":
+                self._bumps += 1
+                self._backing = True
+                self._backup_count = 0
+                self._backward_episodes += 1
+            elif self.bump_mode == "rewind":
+                self._bumps += 1
+            elif not self._prev_bump:  # "none": count rising edges only
+                self._bumps += 1
+        self._prev_bump = cond
+        return bumped, kind
+
+    def _record(self, x, y, psi, kind, touched):
+        """Append a pose to the recorded track (what plots and metrics read)."""
+        self._rec.append((x, y, psi))
         self._rec_kind.append(kind)
         self._rec_touch.append(touched)
 
-        if bumped and self.bump_mode == "rewind":
-            self._rewinds += 1
-            idx = max(0, len(self._path) - self.rewind_steps)
-            x, yy, psi, self._phi = self._path[idx]
-            del self._path[idx + 1:]
-            self._place(x, yy, psi)
-            readings = self._read(x, yy, psi)
-            rewound = True
-            self._rec.append((x, yy, psi))
-            self._rec_kind.append(KIND_PLACED)
-            self._rec_touch.append(False)
-        else:
-            self._path.append((x, yy, psi, self._phi))
+    def _rewind(self):
+        """The paper's simulator after a bump: back ``rewind_steps`` poses along the
+        path, and read the sensors there. Returns ``(x, y, psi, readings)``."""
+        self._rewinds += 1
+        idx = max(0, len(self._path) - self.rewind_steps)
+        x, y, psi, self._phi = self._path[idx]
+        del self._path[idx + 1:]
+        self._place(x, y, psi)
+        readings = self._read(x, y, psi)
+        self._record(x, y, psi, KIND_PLACED, False)
+        return x, y, psi, readings
 
+    def _check_goal(self, x, y):
+        """The run is over at the goal or after ``max_steps``."""
         gx, gy = self.scenario.goal
-        if math.hypot(gx - x, gy - yy) <= self.scenario.goal_radius:
+        if math.hypot(gx - x, gy - y) <= self.scenario.goal_radius:
             self._reached = True
         if self._reached or self._steps >= self.max_steps:
             self._done = True
-        self._last = self._info(readings, x, yy, psi, bumped, touched, reversing, rewound)
-        return self._last
 
     def observe(self):
         """The current observation: the :class:`StepInfo` of the last reset or step."""

@@ -69,10 +69,15 @@ def test_verilog_cli_errors(tmp_path, capsys):
     assert not (tmp_path / "x.v").exists()
 
 
-def test_docs_hold_the_register_map():
+def test_docs_hold_the_register_map_that_mba_regmap_prints(capsys):
     doc = (ROOT / "docs" / "arm-decoder.md").read_text()
     table = doc.split("<!-- regmap:begin -->\n")[1].split("<!-- regmap:end -->")[0]
     assert table == register_map(DecoderParams()).markdown()
+    assert main(["regmap"]) == 0
+    assert capsys.readouterr().out == table
+    assert main(["regmap", "--dims", "5"]) == 0
+    printed = capsys.readouterr().out
+    assert "| INPUT{k} |" in printed and "(k = 0..2)" in printed
 
 
 def test_merged_clocked_processes_keep_every_statement(verilog, tmp_path):

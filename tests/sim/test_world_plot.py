@@ -10,7 +10,8 @@ import pytest
 from hdl.contract.errors import MbaError
 from hdl.contract.fileio import atomic_write_bytes
 from sim import cli as mba_cli
-from sim.world import ReferencePolicy, World, WorldError, builtin_names, load_scenario
+from sim.reference import ReferencePolicy
+from sim.world import World, WorldError, builtin_names, load_scenario
 from sim.world.plot import animate_run, figure_bytes, plot_run
 
 
@@ -117,6 +118,6 @@ def test_cli_world_user_errors(tmp_path, capsys, monkeypatch, argv, words):
 
 def test_importing_the_world_and_the_cli_loads_no_matplotlib():
     # The layers themselves are checked by import-linter (pyproject.toml).
-    code = ("import sys, sim.world, sim.cli, sim.world.gym_env, sim.world.reference; "
+    code = ("import sys, sim.world, sim.cli, sim.world.gym_env, sim.reference; "
             "assert 'matplotlib' not in sys.modules, 'matplotlib imported eagerly'")
     subprocess.run([sys.executable, "-c", code], check=True)

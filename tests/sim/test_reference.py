@@ -8,9 +8,9 @@ sensor noise and a jittered start, with either bump handling.
 
 import pytest
 
-from sim.world.errors import WorldError
-from sim.world import BUILTIN_SCENARIOS, ReferencePolicy, World
-from sim.world.reference import run_reference
+from hdl.contract.errors import MbaError
+from sim.reference import ReferencePolicy, run_reference
+from sim.world import BUILTIN_SCENARIOS, World
 
 SEEDS = range(10)
 
@@ -38,5 +38,5 @@ def test_reference_policy_follows_the_task():
     cruise = ReferencePolicy("cruise")
     cruise(info)
     assert cruise.last_choice in ("oa", "vp")
-    with pytest.raises(WorldError):
+    with pytest.raises(MbaError):
         ReferencePolicy("dancing")
