@@ -10,8 +10,11 @@ AgentConfig, load_config, ...       the configuration (:mod:`.config`)
 save_checkpoint, load_checkpoint, restore   checkpoints (:mod:`.checkpoint`)
 ArmDecoderDriver                    register-level driver of one decoder (:mod:`.driver`)
 
-This package imports nothing of :mod:`sim.world` or :mod:`hdl`: it knows the hardware
-only through the driver and the register map.
+This package imports nothing of :mod:`sim`, and of :mod:`hdl` only the contract
+(:mod:`hdl.contract`: the register map and the parameters, as firmware includes a
+register header), never the RTL or the golden model (import-linter contracts in
+``pyproject.toml``): it knows the hardware only through the driver and the register
+map.
 """
 
 from .agent import Agent, Coprocessor, Decision

@@ -6,7 +6,9 @@
 ``verilator``  the generated Verilog under cocotb and Verilator
 
 The cocotb backends run inside the simulator's process: the firmware goes there
-(``sim.cosim``), so :func:`open_bus` offers only the in-process ones.
+(:mod:`sim.cosim.closed_loop`, :mod:`sim.cosim.decode_job`), so :func:`open_bus` offers
+only the in-process ones. :func:`make_agent` is the firmware's agent with fresh decoders
+on one of them; :class:`CountingBus` counts the accesses of ``mba run``'s figures.
 """
 
 from firmware.agent import Agent, check_declarations
