@@ -3,7 +3,9 @@ in the two-room workspace, with cycles per step and the simulator's raw cycle ra
 the same coprocessor design beside them (the limit), each the median of three runs
 (amaranth: one). The last column is that limit as steps per second: the raw
 decoding rate over the cycles a step takes, what the simulator alone allows with no
-firmware, world or bus model at all. Prints its figures; docs/results.md records them.
+firmware, world or bus model at all. The simulators run each Verilog rewrite
+(``hdl.verilog.REWRITES``: ``exact``, ``proven``, and on Icarus ``gated``), so that the
+gain of each is measured. Prints its figures; docs/results.md records them.
 
     python bench/bench_cosim.py [--steps 300]
 """
@@ -25,9 +27,10 @@ from sim.train import train
 HERE = Path(__file__).resolve().parent
 
 
-def raw_rate(sim, shapes, root):
+def raw_rate(sim, shapes, root, rewrite):
     built = runner.build(shapes[0], sim, build_root=root, toplevel="mba_coprocessor",
-                         name="rate", hdl_clock=True, verilog_fn=lambda p: write_coprocessor_verilog(
+                         name=f"rate-{rewrite}", hdl_clock=True, rewrite=rewrite,
+                         verilog_fn=lambda p: write_coprocessor_verilog(
                              p, shapes, name="mba_coprocessor"))
     out = Path(root) / f"rate-{sim}.json"
     runner.run(built, "tb_cycle_rate", test_dir=HERE,
@@ -46,22 +49,26 @@ def main():
         train("two_rooms", 30, seed=1, out=ckpt)
         print(f"training: 30 episodes of two_rooms on the model in {time.perf_counter() - t:.1f} s")
         shapes = agent_shapes(agent_config(ckpt))
-        plan = [("model", None), ("amaranth", 30), ("icarus", args.steps),
-                ("verilator", args.steps)]
-        print(f"{'backend':10s} {'steps':>6s} {'steps/s':>9s} {'cycles/step':>12s} "
+        plan = [("model", None, None), ("amaranth", 30, None),
+                ("icarus", args.steps, "exact"), ("icarus", args.steps, "proven"),
+                ("icarus", args.steps, "gated"), ("verilator", args.steps, "exact"),
+                ("verilator", args.steps, "proven")]
+        print(f"{'backend':19s} {'steps':>6s} {'steps/s':>9s} {'cycles/step':>12s} "
               f"{'bus/step':>9s} {'raw idle cyc/s':>15s} {'raw decoding cyc/s':>19s} "
               f"{'sim-only steps/s':>17s}")
-        for backend, steps in plan:
+        for backend, steps, rewrite in plan:
             # The median of three runs (the machine's speed varies from run to run).
+            extra = {"rewrite": rewrite} if rewrite else {}
             runs = [run("two_rooms", backend, seed=1, checkpoint=ckpt, steps=steps,
-                        out_dir=Path(tmp) / backend, progress=False, build_dir=Path(tmp) / "b")
+                        out_dir=Path(tmp) / backend, progress=False, build_dir=Path(tmp) / "b",
+                        **extra)
                     for _ in range(1 if backend == "amaranth" else 3)]
             s = sorted(runs, key=lambda r: r["steps_per_s"])[len(runs) // 2]
-            rate = raw_rate(backend, shapes, Path(tmp) / "r") \
-                if backend in ("icarus", "verilator") else {}
+            rate = raw_rate(backend, shapes, Path(tmp) / "r", rewrite) if rewrite else {}
+            label = f"{backend} ({rewrite})" if rewrite else backend
             limit = rate["decoding_cycles_per_s"] / s["cycles_per_step"] if rate \
                 else float("nan")
-            print(f"{backend:10s} {s['steps']:>6d} {s['steps_per_s']:>9.1f} "
+            print(f"{label:19s} {s['steps']:>6d} {s['steps_per_s']:>9.1f} "
                   f"{s.get('cycles_per_step', float('nan')):>12.1f} "
                   f"{s['bus_accesses_per_step']:>9.1f} "
                   f"{rate.get('idle_cycles_per_s', float('nan')):>15,.0f} "

@@ -1,11 +1,13 @@
 """Run the cocotb testbenches (``tb_decoder.py``) on the Verilog that ``mba verilog``
-writes, for several decoder shapes, each with its own build directory, under Icarus
-(default) and Verilator.
+writes, byte for byte (no simulator rewrite; a test checks the digest), for several
+decoder shapes, each with its own build directory, under Icarus (default) and
+Verilator.
 
 ``SIM=icarus`` (default), ``SIM=verilator`` or ``SIM=all`` picks the simulators;
 ``WAVES=1`` writes waves into each build directory.
 """
 
+import hashlib
 import os
 from pathlib import Path
 
@@ -14,6 +16,7 @@ import pytest
 from hdl.contract.params import DecoderParams
 from sim.cosim import runner
 from hdl.tools import verilator_env
+from sim.cli import main
 
 HERE = Path(__file__).resolve().parent
 SHAPES = {
@@ -47,6 +50,17 @@ def built(request, sim, tmp_path_factory):
     waves = os.environ.get("WAVES") == "1"
     return runner.build(params, sim, build_root=tmp_path_factory.mktemp("sim_build"),
                         waves=waves)
+
+
+def test_the_simulated_file_is_what_mba_verilog_writes(built, tmp_path):
+    p = built.params
+    out = tmp_path / "arm_decoder.v"
+    assert main(["verilog", "--neurons", str(p.neurons), "--dims", str(p.dims), "--width",
+                 str(p.width), "--lanes", str(p.lanes), "--centre-frac", str(p.centre_frac),
+                 "-o", str(out)]) == 0
+    written = hashlib.sha256(out.read_bytes()).hexdigest()
+    assert built.rewrite == "exact"
+    assert built.simulated_sha256 == built.generated_sha256 == written
 
 
 @pytest.mark.parametrize("testcase", [

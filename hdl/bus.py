@@ -2,8 +2,11 @@
 
 The slave turns each AXI4-Lite transaction into one request on a simple internal
 register bus (:data:`RegisterBusSignature`) and waits for its acknowledgement; one
-transaction is in flight at a time, writes win over reads when both are waiting. A
-request's ``err`` becomes SLVERR (``resp = 0b10``).
+transaction is in flight at a time. When a write (address and data) and a read are
+both waiting, the one that was not served last goes first, so that neither channel
+starves the other: a request waits for at most one transaction of the other channel
+(``hdl/properties.py`` proves the bound). A request's ``err`` becomes SLVERR
+(``resp = 0b10``).
 """
 
 from amaranth import *
@@ -73,19 +76,22 @@ class AxiLiteSlave(wiring.Component):
         axi, reg = self.axi, self.reg
         resp = Signal(2)
         rdata = Signal(32)
+        # Which channel goes first when both are waiting: the one not served last.
+        read_first = Signal()
+        write_waiting = axi.awvalid & axi.wvalid
         # The response fields are valid only with their VALID; driving them from the
         # response registers at all times costs no logic.
         m.d.comb += [axi.bresp.eq(resp), axi.rresp.eq(resp), axi.rdata.eq(rdata)]
         with m.FSM():
             with m.State("IDLE"):
-                with m.If(axi.awvalid & axi.wvalid):
+                with m.If(write_waiting & ~(axi.arvalid & read_first)):
                     m.d.comb += [axi.awready.eq(1), axi.wready.eq(1)]
                     m.d.sync += [reg.addr.eq(axi.awaddr), reg.wdata.eq(axi.wdata),
-                                 reg.wstrb.eq(axi.wstrb), reg.write.eq(1)]
+                                 reg.wstrb.eq(axi.wstrb), reg.write.eq(1), read_first.eq(1)]
                     m.next = "REQ"
                 with m.Elif(axi.arvalid):
                     m.d.comb += axi.arready.eq(1)
-                    m.d.sync += [reg.addr.eq(axi.araddr), reg.write.eq(0)]
+                    m.d.sync += [reg.addr.eq(axi.araddr), reg.write.eq(0), read_first.eq(0)]
                     m.next = "REQ"
             with m.State("REQ"):
                 m.d.comb += reg.valid.eq(1)

@@ -2,6 +2,7 @@
 
 import collections
 import re
+from pathlib import Path
 
 from amaranth.back import verilog
 
@@ -10,22 +11,34 @@ from .coprocessor import Coprocessor
 from .decoder import ArmDecoder
 
 __all__ = ["decoder_verilog", "write_verilog", "coprocessor_verilog", "write_coprocessor_verilog",
-           "merge_clocked_assignments", "procedural_part_assignments", "simulation_verilog"]
+           "merge_clocked_assignments", "procedural_part_assignments", "simulation_verilog",
+           "REWRITES", "prove_equivalent"]
+
+#: The Verilog a simulator may run: ``exact``, the file ``mba verilog`` writes (what the
+#: verification suites simulate); ``proven``, the same circuit rewritten so that an
+#: event-driven simulator evaluates it cheaply, proven equivalent to ``exact`` by yosys
+#: (``tests/hdl/test_equivalence.py``); ``gated``, ``proven`` with each merged clocked
+#: process gated on a change flag, for Icarus only, correct by the simulator's event
+#: ordering, which no tool here proves (``docs/verification.md`` has its gain).
+REWRITES = ("exact", "proven", "gated")
 
 # One flip-flop as Amaranth's Verilog backend writes it: a process of one non-blocking
 # assignment.
 _FF = re.compile(r"^  always @\(posedge (\w+)\)\n(    [^\n;]+ <= [^\n;]+;\n)", re.M)
 
 
-def simulation_verilog(text, *, simulator="verilator"):
-    """Amaranth's Verilog as the simulators run it: the same circuit, written the way an
-    event-driven simulator evaluates cheaply (:func:`merge_clocked_assignments`,
-    :func:`procedural_part_assignments`); for ``simulator="icarus"`` the merged
-    processes are also gated (``merge_clocked_assignments(..., gated=True)``)."""
-    if simulator not in ("icarus", "verilator"):
-        raise ValueError(f"simulator must be 'icarus' or 'verilator', not {simulator!r}")
+def simulation_verilog(text, rewrite="proven"):
+    """Amaranth's Verilog as a simulator runs it, by ``rewrite`` (:data:`REWRITES`):
+    ``exact`` returns it unchanged; ``proven`` merges the clocked processes
+    (:func:`merge_clocked_assignments`) and makes part-driven wires processes
+    (:func:`procedural_part_assignments`); ``gated`` also gates the merged processes
+    (``merge_clocked_assignments(..., gated=True)``, Icarus only)."""
+    if rewrite not in REWRITES:
+        raise ValueError(f"rewrite must be one of {', '.join(REWRITES)}, not {rewrite!r}")
+    if rewrite == "exact":
+        return text
     return procedural_part_assignments(
-        merge_clocked_assignments(text, gated=simulator == "icarus"))
+        merge_clocked_assignments(text, gated=rewrite == "gated"))
 
 
 _PART = re.compile(r"^  assign (\\?\S+) ?\[(\d+)(?::(\d+))?\] = ([^\n;]+);\n", re.M)
@@ -155,3 +168,35 @@ def coprocessor_verilog(decoders=None, learning=None, *, name="mba_coprocessor")
 
 def write_coprocessor_verilog(path, decoders=None, learning=None, *, name="mba_coprocessor"):
     atomic_write_text(path, coprocessor_verilog(decoders, learning, name=name))
+
+
+def prove_equivalent(gold, gate, *, top, cwd):
+    """Prove with yosys that two Verilog texts of module ``top`` are the same circuit.
+
+    Both are elaborated (``proc``, ``flatten``, memories kept whole), paired net by net
+    by name (``equiv_make``), merged where their structure agrees
+    (``equiv_struct -icells``), and the rest proven by SAT (``equiv_simple``); the check
+    fails unless every pair is proven (``equiv_status -assert``). Registers pair by name,
+    so this is a proof for rewrites that keep every register (``proven``'s), not for a
+    change of state encoding.
+
+    Returns
+    -------
+    str
+        yosys's ``equiv_status`` lines.
+    """
+    from .tools import run_yosys
+    cwd = Path(cwd)
+    cwd.mkdir(parents=True, exist_ok=True)
+    (cwd / "gold.v").write_text(gold)
+    (cwd / "gate.v").write_text(gate)
+    design = "".join(
+        f"read_verilog {side}.v; hierarchy -top {top}; proc; flatten; rename {top} {side}; "
+        f"design -stash {side}; " for side in ("gold", "gate"))
+    script = (design + "design -copy-from gold -as gold gold; "
+              "design -copy-from gate -as gate gate; memory -nomap; opt_clean; async2sync; "
+              "equiv_make gold gate equiv; hierarchy -top equiv; opt_clean; "
+              "equiv_struct -icells; equiv_simple -short; "
+              "tee -o equiv_status.txt equiv_status -assert")
+    run_yosys(script, cwd)
+    return (cwd / "equiv_status.txt").read_text()

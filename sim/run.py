@@ -27,8 +27,12 @@ __all__ = ["run"]
 
 
 def run(scenario, backend="model", *, seed=0, checkpoint=None, config=None, steps=None,
-        learn=True, waves=False, out_dir="runs/run", progress=True, build_dir=None):
-    """One closed-loop run; returns the summary dict (see the module docstring)."""
+        learn=True, waves=False, out_dir="runs/run", progress=True, build_dir=None,
+        rewrite="proven"):
+    """One closed-loop run; returns the summary dict (see the module docstring).
+
+    ``rewrite``: the Verilog the cocotb backends simulate (:data:`hdl.verilog.REWRITES`;
+    the default, ``proven``, is equivalent to ``mba verilog``'s by a yosys proof)."""
     if backend not in BACKENDS:
         raise MbaError(f"unknown backend {backend!r}: choose one of {', '.join(BACKENDS)}")
     if checkpoint is not None and not Path(checkpoint).exists():
@@ -37,7 +41,7 @@ def run(scenario, backend="model", *, seed=0, checkpoint=None, config=None, step
         from .cosim.closed_loop import run_job
         return run_job(backend, scenario, seed=seed, checkpoint=checkpoint, config=config,
                        steps=steps, learn=learn, waves=waves, out_dir=out_dir,
-                       build_dir=build_dir)
+                       build_dir=build_dir, rewrite=rewrite)
     cfg = agent_config(checkpoint, config)
     buses = [CountingBus(b) for b in open_buses(
         backend, agent_shapes(cfg), waves=str(Path(out_dir) / "waves") if waves else None)]

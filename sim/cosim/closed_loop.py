@@ -21,7 +21,7 @@ TOPLEVEL = "mba_coprocessor"
 
 
 def run_job(sim, scenario, *, seed, checkpoint, config, steps, learn, waves, out_dir,
-            build_dir=None):
+            build_dir=None, rewrite="proven"):
     from hdl.contract.errors import MbaError
     from hdl.verilog import write_coprocessor_verilog
     from ..loop import agent_config, agent_shapes
@@ -43,7 +43,7 @@ def run_job(sim, scenario, *, seed, checkpoint, config, steps, learn, waves, out
             import hashlib
             name = "coprocessor-" + hashlib.sha256(name.encode()).hexdigest()[:16]
         built = runner.build(shapes[0], sim, build_root=Path(build_dir or tmp), waves=waves,
-                             toplevel=TOPLEVEL, name=name, hdl_clock=True,
+                             toplevel=TOPLEVEL, name=name, hdl_clock=True, rewrite=rewrite,
                              verilog_fn=lambda p: write_coprocessor_verilog(p, shapes,
                                                                             name=TOPLEVEL))
         try:

@@ -19,11 +19,14 @@ from .stream import decode_rows
 JOB_ENV = "MBA_DECODE_JOB"
 
 
-def run_decode(backend, params, learning, rows, ranges, *, waves=None, build_dir=None):
-    """Decode ``rows`` on a fresh decoder of ``backend``: (output text, table, registers)."""
+def run_decode(backend, params, learning, rows, ranges, *, waves=None, build_dir=None,
+               rewrite="proven"):
+    """Decode ``rows`` on a fresh decoder of ``backend``: (output text, table, registers).
+
+    ``rewrite``: the simulators' Verilog (:data:`hdl.verilog.REWRITES`)."""
     if backend in ("icarus", "verilator"):
         return run_job(backend, params, learning, rows, ranges, waves=waves,
-                       build_dir=build_dir)
+                       build_dir=build_dir, rewrite=rewrite)
     from .backends import open_bus
     bus = open_bus(backend, params, learning=learning, waves=waves)
     try:
@@ -34,7 +37,8 @@ def run_decode(backend, params, learning, rows, ranges, *, waves=None, build_dir
             close()
 
 
-def run_job(sim, params, learning, rows, ranges, *, waves=None, build_dir=None):
+def run_job(sim, params, learning, rows, ranges, *, waves=None, build_dir=None,
+            rewrite="proven"):
     from hdl.contract.errors import MbaError
     from . import runner
     with tempfile.TemporaryDirectory(prefix="mba-decode-") as tmp:
@@ -44,7 +48,7 @@ def run_job(sim, params, learning, rows, ranges, *, waves=None, build_dir=None):
         job.write_text(json.dumps({"learning": learning.to_dict(), "rows": rows,
                                    "ranges": [list(r) for r in ranges],
                                    "result": str(result)}))
-        built = runner.build(params, sim, build_root=root, waves=bool(waves))
+        built = runner.build(params, sim, build_root=root, waves=bool(waves), rewrite=rewrite)
         try:
             runner.run(built, "sim.cosim.decode_job", test_dir=Path(__file__).parent,
                        extra_env={JOB_ENV: str(job), **runner.JOB_LOG_ENV},

@@ -9,7 +9,7 @@ Verilator (``cocotb_tests/``).
 
 import random
 
-from hdl.contract.model import decode_cycles
+from hdl.contract.model import SLVERR as SLAVE_ERROR, decode_cycles
 from hdl.contract.params import PR_ONE, LearningParams
 from firmware.driver import Neuron
 
@@ -79,22 +79,26 @@ def inside_one_region(ls):
 
 
 def threshold_boundary(ls):
-    """d = T is outside the region (step 4's d < T); d = T - 1 is inside."""
+    """d = T is outside the region (step 4's d < T); d = T - 1 is inside; with S above
+    the centre in one input and then below it in every input (|S - C| of negative
+    differences)."""
     p = ls.params
     c = (top(p) // 2) << p.centre_frac
-    d = 3 << p.centre_frac                     # S lies 3 input codes from the centre
-    table = empty_table(p)
-    table[0] = Neuron(True, d, PR_ONE, [c] * p.dims)         # T = d: not active
-    table[1] = Neuron(True, d + 1, PR_ONE, [c] * p.dims)     # T = d + 1: active
-    ls.write_table(table)
-    x = [top(p) // 2 + 3] + [top(p) // 2] * (p.dims - 1)
-    r, _ = ls.decode(x)
-    assert r.active == (1,) and r.created is None
-    table = empty_table(p)
-    table[0] = Neuron(True, d, PR_ONE, [c] * p.dims)
-    ls.write_table(table)
-    r, _ = ls.decode(x)
-    assert r.created == 1 and r.active == (1,)
+    above = ([top(p) // 2 + 3] + [top(p) // 2] * (p.dims - 1), 3)
+    below = ([top(p) // 2 - 3] * p.dims, 3 * p.dims)
+    for x, codes in (above, below):
+        d = codes << p.centre_frac               # S lies this many input codes away
+        table = empty_table(p)
+        table[0] = Neuron(True, d, PR_ONE, [c] * p.dims)         # T = d: not active
+        table[1] = Neuron(True, d + 1, PR_ONE, [c] * p.dims)     # T = d + 1: active
+        ls.write_table(table)
+        r, _ = ls.decode(x)
+        assert r.active == (1,) and r.created is None
+        table = empty_table(p)
+        table[0] = Neuron(True, d, PR_ONE, [c] * p.dims)
+        ls.write_table(table)
+        r, _ = ls.decode(x)
+        assert r.created == 1 and r.active == (1,)
 
 
 def overlapping_regions_prune(ls):
@@ -171,6 +175,8 @@ def high_water_mark(ls):
 
 
 def clear_empties_the_table(ls):
+    """CLEAR empties every word, the last bank row too, after decodes and after a full
+    table stored over the bus."""
     p = ls.params
     for x in cluster_stream(p, random.Random(4), 15):
         ls.decode(x)
@@ -178,6 +184,10 @@ def clear_empties_the_table(ls):
     assert all(not n.valid for n in ls.table())
     r, _ = ls.decode([1] * p.dims)
     assert r.created == 0
+    ls.write_table([Neuron(True, 1, PR_ONE, [j % (1 << p.cw)] * p.dims)
+                    for j in range(p.neurons)])
+    ls.clear()
+    assert ls.table() == empty_table(p)
 
 
 def table_load_then_decode(ls):
@@ -197,6 +207,58 @@ def table_load_then_decode(ls):
     ls.table()
 
 
+def normaliser_ranges(ls):
+    """The normaliser of a range that does not start at 0: inputs inside it, at its
+    ends, and beyond both (saturated to 0 and to the top code), checked through the
+    centres of the neurons they create."""
+    p = ls.params
+    ls.configure(LearningParams(t_ini=0.02, t_min=0.01), ranges=[(-300, 500)] * p.dims)
+    for v in (-1000, 2000, -300, 500, 100, -301, 501, 0):
+        ls.decode([v] * p.dims)
+    ls.table()
+
+
+def invalid_words_never_match(ls):
+    """Step 4 tests only neurons in use: words stored over the bus as not in use, with
+    the largest T and their centre on the input, below a neuron in use (so inside H),
+    never join U; the decode creates its neuron in the lowest of them."""
+    p = ls.params
+    x = [top(p) // 3] * p.dims
+    table = empty_table(p)
+    last = min(p.neurons - 1, 2 * p.lanes + 1)
+    for j in range(last):
+        table[j] = Neuron(False, (1 << p.tw) - 1, PR_ONE, [v << p.centre_frac for v in x])
+    table[last] = Neuron(True, 1, PR_ONE, [top(p) << p.centre_frac] * p.dims)
+    ls.clear()
+    ls.write_table(table)
+    assert ls.table() == table
+    r, _ = ls.decode(x)
+    assert r.created == 0 and r.active == (0,), r
+
+
+def bus_errors_change_nothing(ls):
+    """Unmapped addresses, read-only registers, a TABLE_INDEX past N and a partial
+    strobe get SLVERR, and no register or neuron changes."""
+    from hdl.contract.regmap import OFF_ACTIVE, register_map
+    p = ls.params
+    ls.decode([10] * p.dims)
+    before = (ls.registers(), ls.table())
+    rm = register_map(p)
+    mapped = {r.offset for r in rm}
+    unmapped = [a for a in (0x03C, 0x058, 0x0FC, OFF_ACTIVE + 4 * p.active_words, 0xFFC)
+                if a not in mapped]
+    for d in ls.drivers.values():
+        for addr in unmapped:
+            assert d.bus.read(addr)[1] == SLAVE_ERROR, hex(addr)
+            assert d.bus.write(addr, 0xFFFFFFFF) == SLAVE_ERROR, hex(addr)
+        for r in rm:
+            if r.access == "ro":
+                assert d.bus.write(r.offset, 0) == SLAVE_ERROR, r.name
+        assert d.bus.write(rm.addr("TABLE_INDEX"), p.neurons) == SLAVE_ERROR
+        assert d.bus.write(rm.addr("T_MIN"), 5, strb=0b0011) == SLAVE_ERROR
+    assert (ls.registers(), ls.table()) == before
+
+
 #: name -> case, run in this order on a freshly configured lockstep each.
 DIRECTED = {
     "first_input": first_input,
@@ -208,4 +270,7 @@ DIRECTED = {
     "high_water_mark": high_water_mark,
     "clear_empties_the_table": clear_empties_the_table,
     "table_load_then_decode": table_load_then_decode,
+    "normaliser_ranges": normaliser_ranges,
+    "invalid_words_never_match": invalid_words_never_match,
+    "bus_errors_change_nothing": bus_errors_change_nothing,
 }

@@ -4,6 +4,7 @@ simulator, each with its own Verilog written by the same generator as
 ``mba verilog``."""
 
 import contextlib
+import hashlib
 import json
 import os
 import re
@@ -62,10 +63,22 @@ class Build:
     """A built design: the cocotb runner that built it, and where; ``hdl_clock``: the
     top is :func:`clock_wrapper`'s, which drives ``clk`` itself."""
 
-    def __init__(self, runner, sim, params, build_dir, toplevel, hdl_clock=False):
+    def __init__(self, runner, sim, params, build_dir, toplevel, hdl_clock=False, *,
+                 rewrite="exact", generated_sha256=None, source=None):
         self.runner, self.sim, self.params = runner, sim, params
         self.build_dir, self.toplevel = build_dir, toplevel
         self.hdl_clock = hdl_clock
+        #: Which Verilog was simulated (:data:`hdl.verilog.REWRITES`).
+        self.rewrite = rewrite
+        #: SHA-256 of the generator's Verilog, before any rewrite.
+        self.generated_sha256 = generated_sha256
+        #: The design's Verilog file as simulated.
+        self.source = source
+
+    @property
+    def simulated_sha256(self):
+        """SHA-256 of the design's Verilog as the simulator compiled it."""
+        return hashlib.sha256(Path(self.source).read_bytes()).hexdigest()
 
 
 _PORT = re.compile(r"^  (input|output) (?:(\[\d+:\d+\]) )?(\w+);$", re.M)
@@ -99,15 +112,23 @@ def clock_wrapper(text, toplevel, wrapper):
 
 
 def build(params, sim="icarus", *, build_root=None, waves=False, verilog_fn=None,
-          toplevel=TOPLEVEL, name=None, hdl_clock=False):
+          toplevel=TOPLEVEL, name=None, hdl_clock=False, rewrite="exact"):
     """Write the Verilog of ``params`` and build it for ``sim``; return a :class:`Build`.
 
     ``verilog_fn(path)`` writes other Verilog (a coprocessor) instead; ``name`` then
     names its build directory. ``hdl_clock``: simulate ``toplevel`` inside
     :func:`clock_wrapper` (top ``<toplevel>_clocked``), whose clock runs without Python.
+    ``rewrite`` (:data:`hdl.verilog.REWRITES`): ``exact`` simulates the generated file
+    byte for byte (what ``mba verilog`` writes); ``proven`` and ``gated`` the faster
+    rewrites, for runs that are checked against the golden model anyway.
     """
     from hdl.contract.fileio import atomic_write_text
-    from hdl.verilog import simulation_verilog, write_verilog
+    from hdl.verilog import REWRITES, simulation_verilog, write_verilog
+    if rewrite not in REWRITES:
+        raise MbaError(f"unknown Verilog rewrite {rewrite!r}; allowed: {', '.join(REWRITES)}")
+    if rewrite == "gated" and sim != "icarus":
+        raise MbaError(f"the gated rewrite is for Icarus only, not {sim}; allowed there: "
+                       "exact, proven")
     build_dir = (Path(build_root or DEFAULT_BUILD_ROOT) / sim / (name or shape_id(params))).resolve()
     build_dir.mkdir(parents=True, exist_ok=True)
     src = build_dir / f"{toplevel}.v"
@@ -115,8 +136,9 @@ def build(params, sim="icarus", *, build_root=None, waves=False, verilog_fn=None
         write_verilog(src, params, name=toplevel)
     else:
         verilog_fn(src)
-    # The same circuit, written so that an event-driven simulator evaluates it cheaply.
-    atomic_write_text(src, simulation_verilog(src.read_text(), simulator=sim))
+    generated = src.read_text()
+    if rewrite != "exact":
+        atomic_write_text(src, simulation_verilog(generated, rewrite))
     runner = _runner(sim)
     sources = [src]
     design = toplevel
@@ -150,7 +172,9 @@ def build(params, sim="icarus", *, build_root=None, waves=False, verilog_fn=None
                      timescale=("1ns", "1ps"), build_args=args, always=True,
                      waves=cocotb_waves)
     runner._mba_waves = waves
-    return Build(runner, sim, params, build_dir, toplevel, hdl_clock)
+    return Build(runner, sim, params, build_dir, toplevel, hdl_clock, rewrite=rewrite,
+                 generated_sha256=hashlib.sha256(generated.encode()).hexdigest(),
+                 source=src)
 
 
 #: Log levels of the jobs users run (``mba run``, ``mba decode``): cocotb's warnings

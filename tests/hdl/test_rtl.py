@@ -8,7 +8,7 @@ import pytest
 
 from hdl.contract.model import ArmDecoderModel, OKAY, SLVERR
 from hdl.contract.params import DecoderParams, LearningParams
-from hdl.contract.regmap import OFF_ACTIVE, register_map
+from hdl.contract.regmap import register_map
 from firmware.driver import ArmDecoderDriver
 from hdl.sim_backend import AmaranthBus
 from sim.cosim.decoder_cases import DIRECTED, cluster_stream, random_stream
@@ -91,40 +91,51 @@ def test_parameter_edges(reg, value):
     ls.table()
 
 
-def test_bus_errors_change_nothing():
-    params = SHAPES["N16-n2-W8-L1"]
-    ls = make(params)
-    ls.decode([10, 20])
-    before = (ls.registers(), ls.table())
-    rm = register_map(params)
-    for addr in (0x03C, 0x058, 0x0FC, OFF_ACTIVE + 4 * params.active_words, 0xFFC):
-        for d in ls.drivers.values():
-            assert d.bus.read(addr)[1] == SLVERR
-            assert d.bus.write(addr, 0xFFFFFFFF) == SLVERR
-    for name in ("ID", "STATUS", "CYCLES", "ACTIVE0"):
-        for d in ls.drivers.values():
-            assert d.bus.write(rm.addr(name), 0) == SLVERR
-    for d in ls.drivers.values():
-        assert d.bus.write(rm.addr("TABLE_INDEX"), params.neurons) == SLVERR
-        assert d.bus.write(rm.addr("T_MIN"), 5, strb=0b0011) == SLVERR
-    assert (ls.registers(), ls.table()) == before
+BUSY_PARAMS = DecoderParams(neurons=128, dims=2, lanes=1)
 
 
-def test_writes_while_busy_are_refused():
-    params = SHAPES["N64-n2-W8-L8"]
-    rtl = AmaranthBus(params)
+def _state(bus, params):
+    """Every register and the neuron table."""
     rm = register_map(params)
-    t_min = rtl.read(rm.addr("T_MIN"))[0]
-    # A neuron in use at the top of the memory: the decode scans every word.
-    assert rtl.write(rm.addr("TABLE_INDEX"), params.neurons - 1) == OKAY
-    assert rtl.write(rm.addr("TABLE_VALID"), 1) == OKAY
-    assert rtl.write(rm.addr("TABLE_CTRL"), 1) == OKAY
-    assert rtl.write(rm.addr("CTRL"), 1) == OKAY
-    assert rtl.read(rm.addr("STATUS"))[0] & 1       # BUSY
-    assert rtl.write(rm.addr("T_MIN"), 7) == SLVERR
+    regs = {r.name: bus.read(r.offset) for r in rm}
+    return regs, ArmDecoderDriver(bus, params).read_table()
+
+
+def _busy_writes():
+    """(label, register, value): every writable register, and CTRL's START and CLEAR."""
+    out = [("CTRL.START", "CTRL", 0b0001), ("CTRL.CLEAR", "CTRL", 0b0010),
+           ("CTRL.IRQ_EN", "CTRL", 0b1000)]
+    for r in register_map(BUSY_PARAMS):
+        if r.access == "rw" and r.kind != "CTRL":
+            value = 1 if r.kind == "TABLE_INDEX" else 0x5A5A5A5A
+            out.append((r.name, r.name, value))
+    return out
+
+
+@pytest.mark.parametrize("label,name,value", _busy_writes(), ids=lambda v: str(v))
+def test_a_write_while_busy_gets_slverr_and_changes_nothing(label, name, value):
+    """docs/arm-decoder.md: while STATUS.BUSY every write is an error and changes nothing.
+    The golden model is never busy, so the check is against the model's state after the
+    same decode without the refused write. INPUT writes run with AUTOSTART on: the last
+    word would start a decode."""
+    params = BUSY_PARAMS
+    rm = register_map(params)
+    rtl, model = AmaranthBus(params), ArmDecoderModel(params)
+    for bus in (rtl, model):
+        d = ArmDecoderDriver(bus, params)
+        d.configure(LearningParams(), ranges=[(0, 255)] * params.dims, autostart=False)
+        # A neuron in use at the top of the memory: the decode scans all N words.
+        for reg, v in (("TABLE_INDEX", params.neurons - 1), ("TABLE_VALID", 1),
+                       ("TABLE_T", 9), ("TABLE_CTRL", 1), ("TABLE_INDEX", 3),
+                       ("INPUT0", 40 | (50 << 16))):
+            assert bus.write(rm.addr(reg), v) == OKAY
+        # START, with AUTOSTART set for the INPUT case.
+        assert bus.write(rm.addr("CTRL"), 0b0101) == OKAY
+    assert rtl.read(rm.addr("STATUS"))[0] & 1, "the decode should still be running"
+    assert rtl.write(rm.addr(name), value) == SLVERR
+    assert rtl.read(rm.addr("STATUS"))[0] & 1, "the refused write took longer than the decode"
     rtl.wait_idle()
-    assert rtl.read(rm.addr("T_MIN"))[0] == t_min
-    assert rtl.read(rm.addr("STATUS"))[0] & 2       # DONE
+    assert _state(rtl, params) == _state(model, params)
 
 
 def test_bus_transaction_cycles():

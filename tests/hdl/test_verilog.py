@@ -158,9 +158,10 @@ def test_gated_clocked_processes_for_icarus(verilog, tmp_path):
     begins = lambda t: len(re.findall(r"always @\(posedge \w+\) begin", t))  # noqa: E731
     assert checked == begins(plain) - begins(text) > 0       # every merged process
     assert simulation_verilog(text) == procedural_part_assignments(plain)
-    with pytest.raises(ValueError, match="simulator must be"):
-        simulation_verilog(text, simulator="xcelium")
+    assert simulation_verilog(text, "exact") == text
+    with pytest.raises(ValueError, match="rewrite must be one of exact, proven, gated"):
+        simulation_verilog(text, "fast")
     gated_v = tmp_path / "gated.v"
-    gated_v.write_text(simulation_verilog(text, simulator="icarus"))
+    gated_v.write_text(simulation_verilog(text, "gated"))
     subprocess.run(["iverilog", "-g2005", "-o", str(tmp_path / "g.vvp"), str(gated_v)],
                    check=True)

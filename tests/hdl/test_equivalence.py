@@ -1,0 +1,43 @@
+"""The simulators' ``proven`` Verilog is the circuit ``mba verilog`` writes: yosys
+proves each rewrite equivalent to the original netlist (``hdl.verilog.prove_equivalent``),
+for a decoder and for a coprocessor of two decoders of different shapes (lanes 1
+and 2, one and two inputs: the shared-engine and the multi-lane paths).
+The default five-decoder coprocessor of the closed loop is proven by
+``bench/prove_rewrites.py`` (minutes; docs/verification.md)."""
+
+import pytest
+
+from hdl.contract.errors import MbaError
+from hdl.contract.params import DecoderParams
+from hdl.verilog import coprocessor_verilog, decoder_verilog, prove_equivalent, simulation_verilog
+
+DESIGNS = {
+    "decoder-N8-n1-L1": lambda: (decoder_verilog(DecoderParams(neurons=8, dims=1)),
+                                 "arm_decoder"),
+    "coprocessor-N8n1-N8n2L2": lambda: (coprocessor_verilog(
+        [DecoderParams(neurons=8, dims=1), DecoderParams(neurons=8, lanes=2)]),
+        "mba_coprocessor"),
+}
+
+
+@pytest.mark.parametrize("design", list(DESIGNS))
+def test_proven_rewrite_is_equivalent(design, tmp_path):
+    text, top = DESIGNS[design]()
+    gate = simulation_verilog(text, "proven")
+    assert gate != text
+    status = prove_equivalent(text, gate, top=top, cwd=tmp_path)
+    assert "Equivalence successfully proven!" in status
+    print(status.strip().splitlines()[-2:])
+
+
+def test_a_wrong_rewrite_is_refused(tmp_path):
+    text, top = DESIGNS["decoder-N8-n1-L1"]()
+    gate = simulation_verilog(text, "proven")
+    # One register of a merged process holds its value instead of loading its input.
+    i = gate.index("always @(posedge clk) begin\n")
+    line = gate[i:].splitlines()[1]
+    lhs = line.split(" <= ")[0].strip()
+    wrong = gate.replace(line, f"    {lhs} <= {lhs} ;", 1)
+    assert wrong != gate
+    with pytest.raises(MbaError, match="unproven"):
+        prove_equivalent(text, wrong, top=top, cwd=tmp_path)

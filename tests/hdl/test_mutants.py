@@ -1,0 +1,228 @@
+"""The suites can fail: a catalogue of deliberately broken RTL (mutants), one or more per
+block of Fig. 4 and the bus, each killed by the check the catalogue names.
+
+A mutant is an exact text replacement in one RTL module's source (it must match once),
+applied while the design is elaborated. Killers:
+
+``rtl``     the directed cases and a seeded random stream (``sim.cosim.decoder_cases``)
+            on the RTL in Amaranth's simulator, in lockstep with the golden model
+``busy``    a write to each writable register during a decode (SLVERR, nothing changes)
+``formal``  the AXI4-Lite slave's properties (``hdl.properties``), proven by SymbiYosys
+``cocotb``  the directed cases and a random stream on the Verilog under Icarus
+
+``docs/verification.md`` lists the catalogue with its killers.
+"""
+
+import contextlib
+import inspect
+import random
+from pathlib import Path
+
+import pytest
+
+from hdl import (bus, centre_update, control, decoder_state, distance, neuron_unit,
+                 normaliser, pruning, threshold_update)
+from hdl.contract.errors import MbaError
+from hdl.contract.model import ArmDecoderModel, OKAY, SLVERR
+from hdl.contract.params import DecoderParams, LearningParams
+from hdl.contract.regmap import register_map
+from hdl.properties import AxiLiteSlaveProperties, check
+from hdl.sim_backend import AmaranthBus
+from firmware.driver import ArmDecoderDriver
+from sim.cosim.decoder_cases import DIRECTED, random_stream
+from sim.cosim.lockstep import Lockstep
+
+PARAMS = DecoderParams(neurons=16, dims=2, lanes=2)
+COCOTB = Path(__file__).resolve().parents[2] / "cocotb_tests"
+
+#: name -> (block, module, old text, new text, killer)
+MUTANTS = {
+    "normaliser_adds_offset": ("normaliser", normaliser,
+        "self.mul_a[i].eq(self.raw[i] - self.offset[i])",
+        "self.mul_a[i].eq(self.raw[i] + self.offset[i])", "rtl"),
+    "normaliser_negative_saturates_high": ("normaliser", normaliser,
+        "Mux(neg, 0, Mux(over, top, v[:self.width]))",
+        "Mux(neg, top, Mux(over, top, v[:self.width]))", "rtl"),
+    "distance_drops_sign_count": ("distance", distance,
+        "self.d.eq(terms[0] + sum(signs[1:], signs[0].as_unsigned()))",
+        "self.d.eq(terms[0])", "rtl"),
+    "distance_sign_from_wrong_bit": ("distance", distance,
+        "sign = diff[cw]", "sign = diff[cw - 1]", "rtl"),
+    "match_ignores_valid": ("neuron unit (match test)", neuron_unit,
+        "s2_act[l].eq(word.valid & (dist.d < word.t))",
+        "s2_act[l].eq(dist.d < word.t)", "rtl"),
+    "match_less_or_equal": ("neuron unit (match test)", neuron_unit,
+        "s2_act[l].eq(word.valid & (dist.d < word.t))",
+        "s2_act[l].eq(word.valid & (dist.d <= word.t))", "rtl"),
+    "centre_moves_away": ("centre update", centre_update,
+        "m.d.comb += v.eq(self.c[i] + step)", "m.d.comb += v.eq(self.c[i] - step)", "rtl"),
+    "centre_zero_ignored": ("centre update", centre_update,
+        "low.eq(self.load | self.zero | neg)", "low.eq(self.load | neg)", "rtl"),
+    "threshold_never_holds": ("threshold update", threshold_update,
+        "t_floor.eq(Mux(self.t_hold, self.t, self.t_min))", "t_floor.eq(self.t_min)", "rtl"),
+    "decay_floor_off_by_one": ("threshold update (decay)", threshold_update,
+        "diff.eq(x - floor_value),", "diff.eq(x - floor_value - 1),", "cocotb"),
+    "prune_compare_inverted": ("pruning", pruning,
+        "self.prune.eq(nxt > self.candidate_pr)", "self.prune.eq(nxt < self.candidate_pr)",
+        "rtl"),
+    "lfsr_wrong_feedback": ("pruning (LFSR)", pruning,
+        "nxt.eq((state >> 1) ^ Mux(state[0], LFSR_TAPS, 0))",
+        "nxt.eq((state >> 1) ^ Mux(state[0], LFSR_TAPS ^ 0x0100, 0))", "cocotb"),
+    "victim_largest_pr": ("neuron unit (pruning victim)", neuron_unit,
+        "with m.If(any_act & (~cand_found | (cand_key < cand_pr))):",
+        "with m.If(any_act & (~cand_found | (cand_key > cand_pr))):", "rtl"),
+    "nearest_is_farthest": ("neuron unit (nearest neuron)", neuron_unit,
+        "with m.If(any_vld & (~near_found | (near_key < near_d))):",
+        "with m.If(any_vld & (~near_found | (near_key > near_d))):", "rtl"),
+    "create_writes_every_bank": ("memory write-back", neuron_unit,
+        "self.wr_en[l].eq(create & (free_lane_bits == l))",
+        "self.wr_en[l].eq(create)", "rtl"),
+    "create_keeps_high_water_mark": ("high-water mark", neuron_unit,
+        "self.rows_new.eq(rows + 1)", "self.rows_new.eq(rows)", "rtl"),
+    "bus_store_misses_high_water_mark": ("high-water mark", decoder_state,
+        "with m.Elif(commit & shadow.valid & (table_row >= rows)):",
+        "with m.Elif(commit & shadow.valid & (table_row > rows)):", "rtl"),
+    "clear_stops_a_row_early": ("control FSM", control,
+        "with m.If(k == D - 1):", "with m.If(k == D - 2):", "rtl"),
+    "update_walk_one_cycle_long": ("control FSM", control,
+        "with m.If(k_inc == n_upd):", "with m.If(k == n_upd):", "rtl"),
+    "cycle_count_from_zero": ("control FSM", control,
+        "m.d.sync += [phase.eq(Phase.NORM), k.eq(0), count.eq(1)]",
+        "m.d.sync += [phase.eq(Phase.NORM), k.eq(0), count.eq(0)]", "rtl"),
+    "writes_while_busy_accepted": ("register file (bus response)", decoder_state,
+        "m.d.comb += wr_err.eq(~wr_ok | self.busy | (bus.wstrb != 0b1111)",
+        "m.d.comb += wr_err.eq(~wr_ok | (bus.wstrb != 0b1111)", "busy"),
+    "read_only_writable": ("register file (bus response)", decoder_state,
+        "wr_ok.eq(low_ok & C(writable, 64).bit_select(widx, 1)),",
+        "wr_ok.eq(low_ok & C(mapped, 64).bit_select(widx, 1)),", "rtl"),
+    "table_index_unchecked": ("register file (bus response)", decoder_state,
+        "| (hit(\"TABLE_INDEX\") & ~index_ok))", ")", "rtl"),
+    "axi_response_always_okay": ("AXI4-Lite slave (response code)", bus,
+        "m.d.sync += [resp.eq(Mux(reg.err, SLVERR, OKAY)), rdata.eq(reg.rdata)]",
+        "m.d.sync += [resp.eq(OKAY), rdata.eq(reg.rdata)]", "formal"),
+    "axi_writes_always_win": ("AXI4-Lite slave (arbitration)", bus,
+        "with m.If(write_waiting & ~(axi.arvalid & read_first)):",
+        "with m.If(write_waiting):", "formal"),
+}
+
+
+@contextlib.contextmanager
+def mutated(monkeypatch, module, old, new):
+    """``module``'s classes and functions as its source with ``old`` replaced by ``new``."""
+    src = inspect.getsource(module)
+    assert src.count(old) == 1, f"the mutant's text must occur once in {module.__name__}"
+    ns = {"__name__": module.__name__, "__package__": module.__package__,
+          "__file__": module.__file__}
+    exec(compile(src.replace(old, new), module.__file__, "exec"), ns)
+    with monkeypatch.context() as mp:
+        for name, obj in list(vars(module).items()):
+            if inspect.isclass(obj) and obj.__module__ == module.__name__:
+                for attr, value in vars(ns[name]).items():
+                    # Methods with a zero-argument super() belong to the new class: the
+                    # mutants change elaborate and helpers, never a constructor.
+                    if inspect.isfunction(value) and "__class__" not in value.__code__.co_freevars:
+                        mp.setattr(obj, attr, value)
+            elif inspect.isfunction(obj) and obj.__module__ == module.__name__:
+                mp.setattr(module, name, ns[name])
+        yield
+
+
+def _first_line(exc):
+    return (str(exc).splitlines() or [type(exc).__name__])[0][:120]
+
+
+def kill_rtl(monkeypatch, module, old, new):
+    for name, case in DIRECTED.items():
+        with mutated(monkeypatch, module, old, new):
+            rtl = AmaranthBus(PARAMS)
+        ls = Lockstep.with_model(PARAMS, {"rtl": rtl})
+        ls.configure(LearningParams())
+        try:
+            case(ls)
+        except AssertionError as exc:
+            return f"directed case {name}: {_first_line(exc)}"
+    with mutated(monkeypatch, module, old, new):
+        rtl = AmaranthBus(PARAMS)
+    ls = Lockstep.with_model(PARAMS, {"rtl": rtl})
+    try:
+        random_stream(ls, random.Random(5), 200)
+    except AssertionError as exc:
+        return f"random stream: {_first_line(exc)}"
+    return None
+
+
+def kill_busy(monkeypatch, module, old, new):
+    params = DecoderParams(neurons=64, dims=2)
+    rm = register_map(params)
+    with mutated(monkeypatch, module, old, new):
+        rtl = AmaranthBus(params)
+    model = ArmDecoderModel(params)
+    for bus_ in (rtl, model):
+        ArmDecoderDriver(bus_, params).configure(LearningParams(), autostart=False)
+        for reg, v in (("TABLE_INDEX", params.neurons - 1), ("TABLE_VALID", 1),
+                       ("TABLE_CTRL", 1), ("CTRL", 1)):
+            bus_.write(rm.addr(reg), v)
+    if rtl.write(rm.addr("T_MIN"), 0x5A) != SLVERR:
+        return "a T_MIN write during a decode got OKAY"
+    rtl.wait_idle()
+    if rtl.read(rm.addr("T_MIN")) != model.read(rm.addr("T_MIN")):
+        return "a T_MIN write during a decode changed T_MIN"
+    return None
+
+
+def kill_formal(monkeypatch, module, old, new, tmp_path):
+    with mutated(monkeypatch, module, old, new):
+        try:
+            check(AxiLiteSlaveProperties(), "prove", depth=24, workdir=tmp_path)
+        except MbaError as exc:
+            failed = [line for line in str(exc).splitlines() if "failed assertion" in line]
+            return f"AXI4-Lite properties: {failed[0].split('summary:')[-1].strip()}"
+    return None
+
+
+def kill_cocotb(monkeypatch, module, old, new, tmp_path):
+    from hdl.verilog import write_verilog
+    from sim.cosim import runner
+    with mutated(monkeypatch, module, old, new):
+        built = runner.build(PARAMS, "icarus", build_root=tmp_path,
+                             verilog_fn=lambda path: write_verilog(path, PARAMS))
+    try:
+        runner.run(built, "tb_decoder", test_dir=COCOTB,
+                   testcase=["test_directed_cases", "test_random_streams"],
+                   extra_env={"MBA_RANDOM_STEPS": "150"})
+    except SystemExit as exc:   # cocotb's runner exits with 1 when a test failed
+        return "cocotb directed cases on Icarus" if exc.code == 1 else None
+    return None
+
+
+@pytest.mark.parametrize("name", list(MUTANTS))
+def test_mutant_is_killed(name, monkeypatch, tmp_path):
+    block, module, old, new, killer = MUTANTS[name]
+    if killer == "rtl":
+        verdict = kill_rtl(monkeypatch, module, old, new)
+    elif killer == "busy":
+        verdict = kill_busy(monkeypatch, module, old, new)
+    elif killer == "formal":
+        verdict = kill_formal(monkeypatch, module, old, new, tmp_path)
+    else:
+        verdict = kill_cocotb(monkeypatch, module, old, new, tmp_path)
+    assert verdict, f"mutant {name} of the {block} survived its killer ({killer})"
+    print(f"{name}: killed by {verdict}")
+
+
+def test_the_unmutated_rtl_passes_the_killers(monkeypatch, tmp_path):
+    """The killers fail only on a mutant: a replacement that changes nothing survives."""
+    same = "with m.If(k_inc == n_upd):"
+    assert kill_rtl(monkeypatch, control, same, same) is None
+    same = "m.d.comb += wr_err.eq(~wr_ok | self.busy"
+    assert kill_busy(monkeypatch, decoder_state, same, same) is None
+    same = "read_first = Signal()"
+    assert kill_formal(monkeypatch, bus, same, same, tmp_path) is None
+
+
+def test_catalogue_covers_every_block():
+    blocks = {b.split(" (")[0] for b, *_ in MUTANTS.values()}
+    assert {"normaliser", "distance", "neuron unit", "centre update", "threshold update",
+            "pruning", "memory write-back", "high-water mark", "control FSM",
+            "register file", "AXI4-Lite slave"} <= blocks
+    assert len(MUTANTS) >= 20
