@@ -25,7 +25,7 @@ from amaranth.lib import wiring
 from .bus import SLVERR, AxiLiteSlave
 from .contract.errors import MbaError
 
-__all__ = ["AxiLiteSlaveProperties", "check", "sby_available"]
+__all__ = ["AxiLiteSlaveProperties", "DecoderProperties", "check", "sby_available"]
 
 
 class AxiLiteSlaveProperties(wiring.Component):
@@ -247,3 +247,94 @@ def check(harness, mode, *, depth, workdir, name="props"):
     if proc.returncode:
         raise MbaError(f"{name} ({mode}, depth {depth}) failed:\n{summary}")
     return summary
+
+
+class DecoderProperties(wiring.Component):
+    """One decoder (:class:`~.decoder.DecoderCore`: its state and its own engine) behind a
+    free register bus, for a small shape.
+
+    Assumed: reset in the first cycle; a requester that holds a request (address,
+    direction, data, strobes) until ``ack``. ``start`` is free.
+
+    Asserted, on what the bus reads back:
+
+    - a decode or a clear ends: BUSY never lasts more than ceil(N/L) + 3 + N cycles
+      (the decode's ceil(H/L) + 3 + u with H, u <= N; CLEAR takes N/L);
+    - a write request that arrives while BUSY gets ``err``;
+    - STATUS.USED <= N, RESULT.COUNT <= N, and every index that EVENTS and ACTIVE report
+      is below N or 0xFFFF (none).
+
+    Covered: a decode that creates a neuron and one that updates (DONE, nothing
+    created); with ``deep_covers``, also one with two active neurons and a prune (they
+    need several decodes, beyond the depth a test can afford: docs/verification.md).
+    """
+
+    def __init__(self, params, *, deep_covers=False):
+        self.params = params
+        self.deep_covers = deep_covers
+        super().__init__({})
+
+    def elaborate(self, platform):
+        from .contract.params import INDEX_NONE
+        from .contract.regmap import OFF_ACTIVE, register_map
+        from .decoder import DecoderCore
+        p = self.params
+        rm = register_map(p)
+        m = Module()
+        m.submodules.dut = dut = DecoderCore(p)
+        bus = dut.bus
+        for port in (bus.valid, bus.write, bus.addr, bus.wdata, bus.wstrb, dut.start):
+            m.d.comb += port.eq(AnySeq(port.shape()))
+        rst = ResetSignal()
+        m.d.comb += Assume(rst == Initial())
+        # The requester holds its request until ack.
+        held = Signal()
+        q = [Signal.like(s, name=f"held_{n}") for n, s in
+             (("write", bus.write), ("addr", bus.addr), ("wdata", bus.wdata),
+              ("wstrb", bus.wstrb))]
+        m.d.sync += [held.eq(bus.valid & ~bus.ack),
+                     *[r.eq(s) for r, s in zip(q, (bus.write, bus.addr, bus.wdata,
+                                                   bus.wstrb))]]
+        with m.If(~rst & held):
+            m.d.comb += Assume(bus.valid & (bus.write == q[0]) & (bus.addr == q[1])
+                               & (bus.wdata == q[2]) & (bus.wstrb == q[3]))
+        # A decode or a clear ends.
+        bound = -(-p.neurons // p.lanes) + 3 + p.neurons
+        busy_for = Signal(range(bound + 2))
+        m.d.sync += busy_for.eq(Mux(dut.busy, busy_for + 1, 0))
+        m.d.comb += Assert(busy_for <= bound)
+        # A write that arrives while BUSY is refused.
+        refused = Signal()
+        new = bus.valid & ~held
+        with m.If(new):
+            m.d.sync += refused.eq(bus.write & dut.busy)
+        with m.If(~rst & bus.ack & refused):
+            m.d.comb += Assert(bus.err)
+        # What the bus reads back is in range.
+        read = bus.ack & ~bus.write & ~bus.err & ~rst
+        addr = bus.addr
+        status, result, events = rm["STATUS"], rm["RESULT"], rm["EVENTS"]
+        f = lambda r, name: bus.rdata[r.field(name).lsb:r.field(name).lsb + r.field(name).width]  # noqa: E731
+
+        def index_ok(v):
+            return (v < p.neurons) | (v == INDEX_NONE)
+
+        with m.If(read & (addr == status.offset)):
+            m.d.comb += Assert(f(status, "USED") <= p.neurons)
+        with m.If(read & (addr == result.offset)):
+            m.d.comb += Assert(f(result, "COUNT") <= p.neurons)
+        with m.If(read & (addr == events.offset)):
+            m.d.comb += Assert(index_ok(f(events, "CREATED")) & index_ok(f(events, "PRUNED")))
+        with m.If(read & (addr >= OFF_ACTIVE)):
+            m.d.comb += Assert(index_ok(bus.rdata[:16]) & index_ok(bus.rdata[16:]))
+        # Not vacuous: the decodes that matter happen.
+        m.d.comb += [
+            Cover(read & (addr == events.offset) & (f(events, "CREATED") != INDEX_NONE)),
+            Cover(read & (addr == status.offset) & f(status, "DONE") & ~f(status, "CREATED")),
+        ]
+        if self.deep_covers:
+            m.d.comb += [
+                Cover(read & (addr == result.offset) & (f(result, "COUNT") >= 2)),
+                Cover(read & (addr == status.offset) & f(status, "PRUNED")),
+            ]
+        return m

@@ -3,7 +3,8 @@ proven by k-induction, and every cover reached (so that the proof is not vacuous
 
 import pytest
 
-from hdl.properties import AxiLiteSlaveProperties, check
+from hdl.contract.params import DecoderParams
+from hdl.properties import AxiLiteSlaveProperties, DecoderProperties, check
 
 DEPTH = 24      # > the acceptance bound (17 cycles), so the induction sees a whole wait
 
@@ -13,5 +14,22 @@ def test_axi_lite_slave(mode, tmp_path):
     harness = AxiLiteSlaveProperties()
     assert harness.accept_bound < DEPTH
     summary = check(harness, mode, depth=DEPTH, workdir=tmp_path)
+    print(summary)
+    assert "DONE (PASS" in summary
+
+
+#: A decoder small enough for the solver: a decode takes at most 4 + 3 + 4 cycles.
+SMALL = DecoderParams(neurons=4, dims=1, width=4, lanes=1, centre_frac=0)
+
+
+def test_decoder_bounded(tmp_path):
+    """20 cycles from reset: the clear after reset and a whole decode of SMALL."""
+    summary = check(DecoderProperties(SMALL), "bmc", depth=20, workdir=tmp_path)
+    print(summary)
+    assert "DONE (PASS" in summary
+
+
+def test_decoder_covers(tmp_path):
+    summary = check(DecoderProperties(SMALL), "cover", depth=18, workdir=tmp_path)
     print(summary)
     assert "DONE (PASS" in summary
