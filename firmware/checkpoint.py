@@ -27,18 +27,22 @@ from __future__ import annotations
 
 import io
 import json
+import struct
+import tokenize
 import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from hdl.contract.errors import MbaError
-from hdl.contract.fileio import atomic_write_bytes
+from hdl.contract.fileio import OutputKind, atomic_write_bytes
+from hdl.contract.params import MAX_DIMS
 from .config import config_from_dict
 
 __all__ = ["FORMAT", "VERSION", "Checkpoint", "save_checkpoint", "load_checkpoint",
-           "restore", "checkpoint_of"]
+           "restore", "checkpoint_of", "is_checkpoint", "CHECKPOINT_KIND"]
 
 FORMAT = "mba-checkpoint"
 VERSION = 1
@@ -89,8 +93,39 @@ def save_checkpoint(path, agent_or_checkpoint, info=None):
     atomic_write_bytes(path, buf.getvalue())
 
 
+def is_checkpoint(path):
+    """Whether ``path`` is an mba checkpoint of any version: an ``.npz`` archive whose
+    ``meta`` text carries the format marker (the kind of file ``mba train --out``
+    overwrites without ``--force``, :mod:`hdl.contract.fileio`)."""
+    try:
+        with open(path, "rb") as f:
+            if f.read(4) != b"PK\x03\x04":
+                return False
+        with zipfile.ZipFile(path) as zf:
+            meta = _Members(zf, str(path)).meta()
+        return isinstance(meta, dict) and meta.get("format") == FORMAT
+    except Exception:        # unreadable, corrupt, foreign: not a checkpoint
+        return False
+
+
+#: What ``mba train --out`` may overwrite without ``--force``.
+CHECKPOINT_KIND = OutputKind("an mba checkpoint (.npz)", is_checkpoint)
+
+#: Largest ``meta`` text read (bytes of its unicode array).
+_META_LIMIT = 64 << 20
+#: What a file that numpy, zipfile, zlib or json cannot read raises; each means
+#: "corrupt or truncated".
+_CORRUPT = (zipfile.BadZipFile, zipfile.LargeZipFile, zlib.error, EOFError, ValueError,
+            OSError, KeyError, TypeError, IndexError, NotImplementedError, RuntimeError,
+            OverflowError, MemoryError, SyntaxError, struct.error,
+            tokenize.TokenError)          # numpy's .npy header parser tokenizes it
+
+
 def load_checkpoint(path):
     """Read and validate a checkpoint file.
+
+    Only the arrays its configuration needs are read, each after its header says that
+    its shape and type are right; nothing is ever unpickled.
 
     Raises
     ------
@@ -100,7 +135,13 @@ def load_checkpoint(path):
     """
     path = Path(path)
     src = str(path)
-    if not path.is_file():
+    try:
+        exists, is_dir = path.exists(), path.is_dir()
+    except (OSError, ValueError):
+        exists = is_dir = False
+    if is_dir:
+        raise MbaError(f"{src}: is a directory; allowed: a checkpoint file (.npz)")
+    if not exists:
         raise MbaError(f"{src}: no such checkpoint file")
     try:
         with open(path, "rb") as f:
@@ -111,31 +152,93 @@ def load_checkpoint(path):
         raise MbaError(f"{src}: not an mba checkpoint (not an .npz archive)"
                        + (" (empty file)" if not magic else ""))
     try:
-        with np.load(path, allow_pickle=False) as npz:
-            files = set(npz.files)
-            if "meta" not in files:
-                raise MbaError(f"{src}: not an mba checkpoint (no 'meta' entry)")
-            meta_text = npz["meta"]
-            if meta_text.dtype.kind != "U" or meta_text.shape != ():
-                raise MbaError(f"{src}: not an mba checkpoint ('meta' is not text)")
-            meta = json.loads(str(meta_text))
+        with zipfile.ZipFile(path) as zf:
+            members = _Members(zf, src)
+            meta = members.meta()
             if not isinstance(meta, dict) or meta.get("format") != FORMAT:
                 raise MbaError(f"{src}: not an mba checkpoint (format "
-                               f"{meta.get('format') if isinstance(meta, dict) else None!r})")
+                               f"{_short(meta.get('format')) if isinstance(meta, dict) else None})")
             if meta.get("version") != VERSION:
-                raise MbaError(f"{src}: checkpoint format version {meta.get('version')!r}; "
+                raise MbaError(f"{src}: checkpoint format version {_short(meta.get('version'))}; "
                                f"this mba reads version {VERSION}")
-            arrays = {k: npz[k] for k in files if k != "meta"}
+            return _validate(src, meta, members.array)
     except MbaError:
         raise
-    except (zipfile.BadZipFile, EOFError, ValueError, OSError, KeyError,
-            json.JSONDecodeError, UnicodeDecodeError) as exc:
+    except _CORRUPT as exc:
+        text = str(exc).splitlines()[0] if str(exc).strip() else "unreadable"
         raise MbaError(f"{src}: corrupt or truncated checkpoint ({type(exc).__name__}: "
-                       f"{str(exc).splitlines()[0] if str(exc) else 'unreadable'})") from None
-    return _validate(src, meta, arrays)
+                       f"{_short(text, 120, quote=False)})") from None
 
 
-def _validate(src, meta, arrays):
+def _short(value, limit=60, quote=True):
+    """A value for a message: one line, at most ``limit`` characters."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 128:
+        return f"<an integer of {len(str(value))} digits>" if value.bit_length() < 14000 \
+            else "<a huge integer>"
+    text = repr(value) if quote else str(value).encode("unicode_escape").decode("ascii")
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+class _Members:
+    """The ``.npy`` members of an open ``.npz`` archive, read with their headers
+    checked first."""
+
+    def __init__(self, zf, src):
+        self.zf, self.src = zf, src
+        self.names = {n[:-4]: n for n in zf.namelist() if n.endswith(".npy")}
+
+    def header(self, key):
+        """(shape, dtype) of member ``key``, from its header only."""
+        with self.zf.open(self.names[key]) as f:
+            version = np.lib.format.read_magic(f)
+            if version == (1, 0):
+                shape, _, dtype = np.lib.format.read_array_header_1_0(f)
+            elif version == (2, 0):
+                shape, _, dtype = np.lib.format.read_array_header_2_0(f)
+            else:
+                raise ValueError(f"unsupported .npy format version {version}")
+        return shape, dtype
+
+    def read(self, key):
+        with self.zf.open(self.names[key]) as f:
+            return np.lib.format.read_array(f, allow_pickle=False)
+
+    def meta(self):
+        if "meta" not in self.names:
+            raise MbaError(f"{self.src}: not an mba checkpoint (no 'meta' entry)")
+        shape, dtype = self.header("meta")
+        if dtype.kind != "U" or shape != ():
+            raise MbaError(f"{self.src}: not an mba checkpoint ('meta' is not text)")
+        if dtype.itemsize > _META_LIMIT:
+            raise MbaError(f"{self.src}: corrupt checkpoint: 'meta' is {dtype.itemsize} bytes; "
+                           f"allowed: at most {_META_LIMIT}")
+        try:
+            return json.loads(str(self.read("meta")[()]))
+        except RecursionError:
+            raise MbaError(f"{self.src}: corrupt checkpoint: 'meta' is nested too deeply") from None
+
+    def array(self, key, shape, kinds, what):
+        """Member ``key``, which must have ``shape`` and a dtype kind in ``kinds``."""
+        bad = f"{self.src}: corrupt checkpoint"
+        if key not in self.names:
+            raise MbaError(f"{bad}: no array '{key}'")
+        shp, dtype = self.header(key)
+        if dtype.hasobject:
+            raise MbaError(f"{bad}: array '{key}' holds Python objects; allowed: {what} "
+                           "(checkpoints are never unpickled)")
+        if shp != shape:
+            raise MbaError(f"{bad}: array '{key}' has shape {_short(shp)}, its configuration "
+                           f"needs {shape}")
+        if dtype.kind not in kinds:
+            raise MbaError(f"{bad}: array '{key}' is {dtype}; allowed: {what}")
+        return self.read(key)
+
+
+def _is_int(v, low, high):
+    return isinstance(v, int) and not isinstance(v, bool) and low <= v < high
+
+
+def _validate(src, meta, array):
     bad = f"{src}: corrupt checkpoint"
     for key in ("config", "modules", "info"):
         if key not in meta:
@@ -147,48 +250,71 @@ def _validate(src, meta, arrays):
     states, out_mods = {}, []
     for k, m in enumerate(mods):
         if not isinstance(m, dict) or not isinstance(m.get("name"), str) or \
-                not isinstance(m.get("dims"), int):
-            raise MbaError(f"{bad}: module entry {k} is malformed")
+                not m["name"].isprintable() or not m["name"] or \
+                not _is_int(m.get("dims"), 1, MAX_DIMS + 1):
+            raise MbaError(f"{bad}: module entry {k} is malformed; allowed: a name and "
+                           f"dims (1 to {MAX_DIMS})")
         name, dims = m["name"], m["dims"]
+        shown = name if len(name) <= 60 else name[:57] + "..."
+        if name in states:
+            raise MbaError(f"{bad}: module {shown} appears twice")
+        children = m.get("children", [])
+        if not isinstance(children, list) or not all(isinstance(c, str) for c in children):
+            raise MbaError(f"{bad}: module {shown}: children must be a list of names")
         try:
             mc = config.module(name, dims, [(0, 660)] * dims, k)
         except MbaError as exc:
-            raise MbaError(f"{bad}: module {name}: {exc}") from None
+            raise MbaError(f"{bad}: module {shown}: {exc}") from None
         shape = mc.shape
         n = shape.neurons
-        need = {f"{name}.table": (n, 3 + dims), f"{name}.v": (n,), f"{name}.w": (n,)}
-        for key, shp in need.items():
-            if key not in arrays:
-                raise MbaError(f"{bad}: no array '{key}'")
-            if arrays[key].shape != shp:
-                raise MbaError(f"{bad}: array '{key}' has shape {arrays[key].shape}, its "
-                               f"configuration needs {shp}")
-        table = arrays[f"{name}.table"]
-        if table.dtype.kind not in "iu":
-            raise MbaError(f"{bad}: array '{name}.table' is not integer")
+        table = array(f"{name}.table", (n, 3 + dims), "iu", "integers")
+        v = array(f"{name}.v", (n,), "f", "finite floating point")
+        w = array(f"{name}.w", (n,), "f", "finite floating point")
         if table.size and (table[:, 0].min() < 0 or table[:, 0].max() > 1 or
                            table[:, 1].min() < 0 or table[:, 1].max() >= 1 << shape.tw or
                            table[:, 2].min() < 0 or table[:, 2].max() > 0xFFFF or
                            table[:, 3:].min() < 0 or table[:, 3:].max() >= 1 << shape.cw):
             raise MbaError(f"{bad}: '{name}.table' has values outside the decoder's formats")
-        for key in (f"{name}.v", f"{name}.w"):
-            a = arrays[key]
-            if a.dtype.kind != "f" or not np.all(np.isfinite(a)):
+        for key, a in ((f"{name}.v", v), (f"{name}.w", w)):
+            if not np.all(np.isfinite(a)):
                 raise MbaError(f"{bad}: array '{key}' is not finite floating point")
         regs = m.get("registers")
         if not isinstance(regs, dict) or sorted(regs) != sorted(_REGISTERS) or \
-                not all(isinstance(v, int) and 0 <= v < 1 << 32 for v in regs.values()):
-            raise MbaError(f"{bad}: module {name}: registers must be {', '.join(_REGISTERS)}")
+                not all(_is_int(v, 0, 1 << 32) for v in regs.values()):
+            raise MbaError(f"{bad}: module {shown}: registers must be {', '.join(_REGISTERS)}, "
+                           "each an integer 0 <= value < 2**32")
         rng = m.get("rng")
-        if not isinstance(rng, dict) or "bit_generator" not in rng:
-            raise MbaError(f"{bad}: module {name}: no noise generator state")
+        if not _valid_rng(rng):
+            raise MbaError(f"{bad}: module {shown}: no valid noise generator state; allowed: "
+                           f"numpy's {_RNG_TYPE.__name__} state")
         states[name] = {"table": table.astype(np.int64), "registers": regs,
-                        "v": arrays[f"{name}.v"].astype(np.float64),
-                        "w": arrays[f"{name}.w"].astype(np.float64), "rng": rng}
-        out_mods.append({"name": name, "dims": dims,
-                         "children": list(m.get("children", []))})
+                        "v": v.astype(np.float64), "w": w.astype(np.float64), "rng": rng}
+        out_mods.append({"name": name, "dims": dims, "children": list(children)})
     info = meta["info"] if isinstance(meta["info"], dict) else {}
+    for key, ok, allowed in (
+            ("episodes", lambda x: _is_int(x, 0, 1 << 63), "an integer >= 0"),
+            ("seed", lambda x: _is_int(x, 0, 1 << 63), "an integer 0 <= seed < 2**63"),
+            ("history", lambda x: isinstance(x, list), "a list"),
+            ("backend", lambda x: isinstance(x, str), "a string")):
+        if key in info and not ok(info[key]):
+            raise MbaError(f"{bad}: info {key} = {_short(info[key])} is not allowed; "
+                           f"allowed: {allowed}")
     return Checkpoint(config, out_mods, states, info, src)
+
+
+#: The noise generators' type (the agent's are :func:`numpy.random.default_rng`'s).
+_RNG_TYPE = type(np.random.default_rng(0).bit_generator)
+
+
+def _valid_rng(state):
+    """Whether ``state`` is a state a fresh generator of the agent's type takes."""
+    if not isinstance(state, dict) or state.get("bit_generator") != _RNG_TYPE.__name__:
+        return False
+    try:
+        _RNG_TYPE().state = state
+        return True
+    except (ValueError, TypeError, KeyError, OverflowError, AttributeError):
+        return False
 
 
 def restore(agent, ck):
@@ -215,8 +341,9 @@ def restore(agent, ck):
                            f"{_shape_text(theirs)} there, {_shape_text(mc.shape)} here")
     try:
         agent.load_state(ck.states)
-    except (ValueError, TypeError, KeyError) as exc:
-        raise MbaError(f"{src}: corrupt checkpoint: {exc}") from None
+    except (ValueError, TypeError, KeyError, IndexError, OverflowError, AttributeError) as exc:
+        raise MbaError(f"{src}: corrupt checkpoint: {_short(str(exc), 120, quote=False)}") \
+            from None
 
 
 def _shape_text(p):

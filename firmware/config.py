@@ -20,7 +20,8 @@ written out; ``docs/firmware.md`` says how each value was chosen)::
 
 Every key is optional; a missing key takes the built-in default. An unknown key, a
 value of the wrong type or out of range raises :class:`~hdl.contract.errors.MbaError` with one
-line naming the file and the key.
+line naming the file and the key. The file is UTF-8 (a byte order mark is allowed);
+``docs/inputs.md`` lists what is accepted.
 """
 
 from __future__ import annotations
@@ -181,7 +182,7 @@ class AgentConfig:
         ``index`` (the module's position in the agent) derives its LFSR seed from
         ``seed`` unless ``lfsr_seed`` is set.
         """
-        where = f"{self.source}: [modules.{name}]"
+        where = f"{self.source}: [modules.{_key(name)}]"
         keys = self.module_keys(name)
         over = self.modules.get(name, {})
         ranges = over.get("ranges", default_ranges)
@@ -273,12 +274,17 @@ def load_config(path):
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        raw = path.read_bytes()
     except FileNotFoundError:
         raise MbaError(f"{path}: no such configuration file") from None
-    except (OSError, UnicodeDecodeError) as exc:
+    except (OSError, ValueError) as exc:
         raise MbaError(f"{path}: cannot read the configuration: "
                        f"{getattr(exc, 'strerror', None) or exc}") from None
+    try:
+        text = raw.decode("utf-8-sig")     # a byte order mark is allowed
+    except UnicodeDecodeError as exc:
+        raise MbaError(f"{path}: not UTF-8 text (byte {exc.start}); allowed: a TOML "
+                       "configuration file") from None
     return parse_config(text, str(path))
 
 
@@ -288,6 +294,11 @@ def parse_config(text, source="<string>"):
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise MbaError(f"{source}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise MbaError(f"{source}: not valid TOML here: arrays or tables nested too deeply; "
+                       "allowed: a configuration file (tables of keys)") from None
+    except ValueError as exc:      # an integer of more than 4300 digits
+        raise MbaError(f"{source}: not valid TOML here: {exc}".split(";")[0]) from None
     return config_from_dict(data, source)
 
 
@@ -300,7 +311,7 @@ def config_from_dict(data, source="<dict>"):
         raise MbaError(f"{source}: a configuration is a table of keys, not {type(data).__name__}")
     for key in data:
         if key not in _TOP:
-            raise MbaError(f"{source}: unknown key '{key}'; allowed: {', '.join(_TOP)}")
+            raise MbaError(f"{source}: unknown key '{_key(key)}'; allowed: {', '.join(_TOP)}")
     seed = data.get("seed", 0)
     _check_seed(source, seed)
     senses = Senses(**_senses(source, data.get("senses", {})))
@@ -311,7 +322,7 @@ def config_from_dict(data, source="<dict>"):
         raise MbaError(f"{source}: [modules] must be a table of [modules.NAME] tables")
     modules = {}
     for name, table in mods.items():
-        modules[name] = _learning_table(source, f"[modules.{name}]", table, True)
+        modules[name] = _learning_table(source, f"[modules.{_key(name)}]", table, True)
     cfg = AgentConfig(seed=seed, senses=senses, learning=learning, modules=modules,
                       source=source)
     # resolve every module once so that range errors appear now, not at run time
@@ -321,7 +332,7 @@ def config_from_dict(data, source="<dict>"):
             DecoderParams(neurons=keys["neurons"], dims=1, width=keys["width"],
                           lanes=keys["lanes"], centre_frac=keys["centre_frac"])
         except MbaError as exc:
-            raise MbaError(f"{source}: [modules.{name}]: {exc}") from None
+            raise MbaError(f"{source}: [modules.{_key(name)}]: {exc}") from None
     try:
         keys = dict(learning)
         DecoderParams(neurons=keys["neurons"], dims=1, width=keys["width"],
@@ -331,9 +342,38 @@ def config_from_dict(data, source="<dict>"):
     return cfg
 
 
+def _show(value, limit=60):
+    """A value for a message: one line, at most ``limit`` characters."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 128:
+        return f"<an integer of {len(str(value))} digits>" if value.bit_length() < 14000 \
+            else "<a huge integer>"
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def _key(key):
+    """A key or module name for a message: as is if it is plain, else escaped, and
+    shortened."""
+    text = str(key)
+    if not text.isprintable():
+        text = repr(text)[1:-1]
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _finite(value):
+    """A number (not a bool) that is finite as a float (an integer too large for a
+    float is not)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
 def _check_seed(source, seed):
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 63:
-        raise MbaError(f"{source}: seed = {seed!r} is not allowed; allowed: an integer "
+        raise MbaError(f"{source}: seed = {_show(seed)} is not allowed; allowed: an integer "
                        "0 <= seed < 2**63")
 
 
@@ -344,18 +384,20 @@ def _senses(source, table):
     out = {}
     for key, value in table.items():
         if key not in names:
-            raise MbaError(f"{source}: [senses] unknown key '{key}'; allowed: {', '.join(names)}")
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or \
-                not math.isfinite(value):
-            raise MbaError(f"{source}: [senses] {key} = {value!r} is not allowed; allowed: "
+            raise MbaError(f"{source}: [senses] unknown key '{_key(key)}'; allowed: "
+                           f"{', '.join(names)}")
+        if not _finite(value):
+            raise MbaError(f"{source}: [senses] {key} = {_show(value)} is not allowed; allowed: "
                            "a number")
         if key == "u_zero" and value not in (0, 1):
-            raise MbaError(f"{source}: [senses] u_zero = {value!r} is not allowed; allowed: 0 or 1")
+            raise MbaError(f"{source}: [senses] u_zero = {_show(value)} is not allowed; allowed: "
+                           "0 or 1")
         if key in ("vacancy_a", "vacancy_b") and not 0 <= value <= 1:
-            raise MbaError(f"{source}: [senses] {key} = {value!r} is out of range; allowed: "
+            raise MbaError(f"{source}: [senses] {key} = {_show(value)} is out of range; allowed: "
                            "0 to 1")
         if key not in ("u_zero", "vacancy_a", "vacancy_b") and value < 0:
-            raise MbaError(f"{source}: [senses] {key} = {value!r} is out of range; allowed: >= 0")
+            raise MbaError(f"{source}: [senses] {key} = {_show(value)} is out of range; "
+                           "allowed: >= 0")
         out[key] = float(value)
     return out
 
@@ -377,20 +419,22 @@ def _learning_table(source, where, table, module):
     out = {}
     for key, value in table.items():
         if key not in allowed:
-            raise MbaError(f"{source}: {where} unknown key '{key}'; allowed: {', '.join(allowed)}")
+            raise MbaError(f"{source}: {where} unknown key '{_key(key)}'; allowed: "
+                           f"{', '.join(allowed)}")
         if key == "ranges":
             out[key] = value  # checked against the module's dims when resolved
             if not isinstance(value, (list, tuple)) or not all(
                     isinstance(r, (list, tuple)) and len(r) == 2 and
                     all(isinstance(x, int) and not isinstance(x, bool) for x in r)
                     for r in value):
-                raise MbaError(f"{source}: {where} ranges = {value!r} is not allowed; allowed: "
-                               "a list of [low, high] integer pairs, one per decoder input")
+                raise MbaError(f"{source}: {where} ranges = {_show(value)} is not allowed; "
+                               "allowed: a list of [low, high] integer pairs, one per decoder "
+                               "input")
             out[key] = tuple((int(lo), int(hi)) for lo, hi in value)
             continue
         if key == "lfsr_seed":
             if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 0xFFFF:
-                raise MbaError(f"{source}: {where} lfsr_seed = {value!r} is not allowed; "
+                raise MbaError(f"{source}: {where} lfsr_seed = {_show(value)} is not allowed; "
                                "allowed: an integer 1..65535")
             out[key] = value
             continue
@@ -398,14 +442,17 @@ def _learning_table(source, where, table, module):
         ok = not isinstance(value, bool)
         if kind == "int":
             ok = ok and isinstance(value, int)
+            if ok and not -2 ** 63 <= value < 2 ** 63:
+                raise MbaError(f"{source}: {where} {key} = {_show(value)} is out of range; "
+                               "allowed: an integer in the key's range (see configs/default.toml)")
         else:
-            ok = ok and isinstance(value, (int, float)) and math.isfinite(value)
+            ok = _finite(value)
             if ok:
                 value = float(value)
                 ok = {"rate01": 0 < value <= 1, "unit": 0 <= value <= 1,
                       "positive": value > 0, "nonneg": value >= 0}.get(kind, True)
         if not ok:
-            raise MbaError(f"{source}: {where} {key} = {value!r} is not allowed; allowed: "
+            raise MbaError(f"{source}: {where} {key} = {_show(value)} is not allowed; allowed: "
                            f"{_KIND_TEXT[kind]}")
         out[key] = value
     # the ARM constants through LearningParams' own checks (rates in (0, 1], ...)
@@ -423,13 +470,13 @@ def _check_ranges(where, ranges, dims):
     try:
         ranges = tuple((int(lo), int(hi)) for lo, hi in ranges)
     except (TypeError, ValueError):
-        raise MbaError(f"{where}: ranges = {ranges!r} is not allowed; allowed: [low, high] "
+        raise MbaError(f"{where}: ranges = {_show(ranges)} is not allowed; allowed: [low, high] "
                        "integer pairs") from None
     if len(ranges) != dims:
         raise MbaError(f"{where}: ranges has {len(ranges)} pairs; allowed: {dims}, one per "
                        "decoder input")
     for lo, hi in ranges:
         if not -32768 <= lo < hi <= 32767:
-            raise MbaError(f"{where}: range [{lo}, {hi}] is not allowed; allowed: "
+            raise MbaError(f"{where}: range [{_show(lo)}, {_show(hi)}] is not allowed; allowed: "
                            "-32768 <= low < high <= 32767")
     return ranges

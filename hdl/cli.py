@@ -2,13 +2,26 @@
 or of the coprocessor, the xc2v2000 synthesis estimate, the ISE build plan of a board,
 and the register map."""
 
+import shutil
 import sys
+import tempfile
+from pathlib import Path
 
 from .contract.options import (add_decoder_options, add_learning_options,
                                learning_from_args, params_from_args)
 from .contract.errors import MbaError
+from .contract.fileio import (AMARANTH_GENERATED, FORCE_HELP, VERILOG, OutputKind,
+                              check_output_dir, check_overwrite, json_kind, read_head)
 
 TOPS = ("decoder", "coprocessor")
+
+#: What ``mba synth --json`` writes (:class:`hdl.synth.SynthReport`).
+SYNTH_REPORT = json_kind("a synthesis report JSON (mba synth --json)", lambda d: isinstance(
+    d, dict) and {"top", "flow", "cells", "luts", "ffs"} <= d.keys())
+#: What ``mba synth --netlist`` keeps: yosys's ``write_json`` netlist.
+YOSYS_NETLIST = OutputKind("a yosys JSON netlist",
+                           lambda p: read_head(p, 256).lstrip().startswith(b"{") and
+                           b'"creator": "Yosys' in read_head(p, 256))
 
 
 def register(sub):
@@ -23,6 +36,7 @@ def register(sub):
     p.add_argument("--name", default=None,
                    help="top module name (default arm_decoder or mba_coprocessor)")
     p.add_argument("-o", "--out", required=True, metavar="FILE.v", help="output file")
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.set_defaults(func=_verilog)
 
     p = sub.add_parser("synth", help="estimate the xc2v2000 resources with yosys",
@@ -36,6 +50,7 @@ def register(sub):
                    help="let yosys map wide functions onto MUXF5-8 (larger on yosys 0.70)")
     p.add_argument("--json", metavar="OUT.json", help="write the report as JSON")
     p.add_argument("--netlist", metavar="FILE.json", help="keep yosys's mapped netlist")
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.set_defaults(func=_synth)
 
     p = sub.add_parser("build", help="write the ISE build plan of a board",
@@ -51,6 +66,7 @@ def register(sub):
     p.add_argument("--baud", type=int, default=115200, help="UART bit rate (default 115200)")
     add_decoder_options(p)
     add_learning_options(p)
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.set_defaults(func=_build)
 
     p = sub.add_parser("regmap", help="print the decoder's register map",
@@ -92,11 +108,12 @@ def _verilog(args):
     top = _top(args)
     params = params_from_args(args)
     learning = learning_from_args(args)
+    decoders = None if top == "decoder" else _decoders(args, params)
+    check_overwrite(args.out, VERILOG, force=args.force, option="-o/--out")
     if top == "decoder":
         write_verilog(args.out, params, learning, name=args.name or "arm_decoder")
         print(f"wrote {args.out}: arm_decoder {_describe(params)}")
     else:
-        decoders = _decoders(args, params)
         write_coprocessor_verilog(args.out, decoders, learning,
                                   name=args.name or "mba_coprocessor")
         print(f"wrote {args.out}: mba_coprocessor of {len(decoders)} decoders {_describe(params)}")
@@ -122,6 +139,11 @@ def _synth(args):
         check_fits(decoders, f"a coprocessor of {len(decoders)} decoders {_describe(params)}",
                    shared_engine=True)
         text = coprocessor_verilog(decoders, name=name)
+    # both outputs checked before the synthesis writes either (docs/inputs.md)
+    if args.json:
+        check_overwrite(args.json, SYNTH_REPORT, force=args.force, option="--json")
+    if args.netlist:
+        check_overwrite(args.netlist, YOSYS_NETLIST, force=args.force, option="--netlist")
     report = synthesise(text, name, widelut=args.widelut, keep=args.netlist)
     report["decoders"] = [p.to_dict() for p in decoders]
     print(report.summary())
@@ -146,8 +168,21 @@ def _build(args):
         check_fits(decoders, f"a coprocessor of {len(decoders)} decoders {_describe(params)}",
                    shared_engine=True)
     learning = learning_from_args(args)
-    files = build_plan(args.platform, args.out, decoders=decoders, learning=learning,
-                       baud=args.baud)
+    check_output_dir(args.out, {}, option="--out")       # not a file
+    # The plan is written in a scratch directory first: its files are checked against
+    # --out before any is copied there (docs/inputs.md).
+    out = Path(args.out)
+    with tempfile.TemporaryDirectory(prefix="mba-build-") as tmp:
+        files = build_plan(args.platform, tmp, decoders=decoders, learning=learning,
+                           baud=args.baud)
+        check_output_dir(out, {f: AMARANTH_GENERATED for f in files}, force=args.force,
+                         option="--out")
+        for f in files:
+            try:
+                (out / f).parent.mkdir(parents=True, exist_ok=True)
+                shutil.copyfile(Path(tmp) / f, out / f)
+            except OSError as exc:
+                raise MbaError(f"cannot write {out / f}: {exc.strerror}") from None
     print(f"wrote the {args.platform} build plan of {len(decoders)} decoders "
           f"({_describe(params)}) to {args.out}: {', '.join(files)}")
     return 0

@@ -17,11 +17,24 @@ from pathlib import Path
 
 from hdl import cli as hdl_cli
 from hdl.contract.errors import MbaError
+from hdl.contract.fileio import (FORCE_HELP, GIF, PICTURE, PNG, WAVES, check_output_dir,
+                                 check_overwrite, json_kind, lines_kind)
 from .cosim import cli as cosim_cli
+from .cosim.runner import add_sim_verilog_option
 from .world.errors import WorldError
 
 #: What the command turns into one error line.
 USER_ERRORS = (MbaError, WorldError)
+
+#: What ``mba world --metrics`` writes (:meth:`sim.world.metrics.RunMetrics.as_dict`).
+METRICS_JSON = json_kind("a run's metrics JSON (mba world --metrics)", lambda d: isinstance(
+    d, dict) and {"scenario", "reached_goal", "steps", "bumps", "path_length"} <= d.keys())
+#: ``summary.json`` of ``mba run`` (:func:`sim.loop.run_with_agent`).
+RUN_SUMMARY = json_kind("a run summary JSON (summary.json of mba run)", lambda d: isinstance(
+    d, dict) and {"scenario", "backend", "steps", "decoder_trace_sha256"} <= d.keys())
+#: ``trace.csv`` of ``mba run`` (:func:`sim.loop.trace_csv`): its header row.
+TRACE_CSV = lines_kind("a run trace CSV (trace.csv of mba run)", lambda line: True,
+                       first=lambda line: line.startswith("step,x_cm,y_cm,heading_deg,"))
 
 
 
@@ -42,11 +55,16 @@ def main(argv=None):
     try:
         return args.func(args) or 0
     except USER_ERRORS as exc:
-        print(f"mba: error: {exc}", file=sys.stderr)
+        print(f"mba: error: {one_line(str(exc))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("mba: interrupted", file=sys.stderr)
         return 130
+
+
+def one_line(text):
+    """``text`` on one line: line breaks (from a file name, say) shown as ``\\n``."""
+    return text.replace("\r", "\\r").replace("\n", "\\n")
 
 
 def register(subparsers):
@@ -72,6 +90,7 @@ def register(subparsers):
                    help="with --drive: also write an animation of the run")
     p.add_argument("--metrics", default=None, metavar="FILE.json",
                    help="with --drive: also write the run's metrics as JSON")
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.set_defaults(func=cmd_world)
 
     p = subparsers.add_parser(
@@ -95,8 +114,10 @@ def register(subparsers):
     p.add_argument("--waves", action="store_true", help="write waves into --out")
     p.add_argument("--out", default="runs/run", metavar="DIR",
                    help="output directory (default runs/run)")
+    add_sim_verilog_option(p)
     p.add_argument("--build-dir", default=None, metavar="DIR",
                    help="icarus/verilator: build the Verilog here (default: a temporary one)")
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.set_defaults(func=cmd_run)
 
     p = subparsers.add_parser(
@@ -121,6 +142,7 @@ def register(subparsers):
                    help="decoder backend (default model; amaranth is the RTL, ~100x slower)")
     _world_options(p, "each episode")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.set_defaults(func=cmd_train)
 
 
@@ -173,6 +195,12 @@ def cmd_world(args):
     from .world.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
+    # every output checked before anything is written (docs/inputs.md)
+    check_overwrite(out, PICTURE, force=args.force, option="--out")
+    if args.gif:
+        check_overwrite(args.gif, GIF, force=args.force, option="--gif")
+    if args.metrics:
+        check_overwrite(args.metrics, METRICS_JSON, force=args.force, option="--metrics")
     if not args.drive:
         atomic_write_bytes(out, figure_bytes(plot_run(scenario), fmt))
         print(f"wrote {out}")
@@ -217,13 +245,27 @@ def cmd_train(args):
         raise MbaError(f"--noise {args.noise} is out of range; allowed: >= 0 (cm)")
     if args.seed is not None and not 0 <= args.seed < 2 ** 63:
         raise MbaError(f"--seed {args.seed} is out of range; allowed: 0 <= S < 2**63")
+    from firmware.checkpoint import CHECKPOINT_KIND, load_checkpoint
+    from firmware.config import load_config
+    from .world.scenario import load_scenario
+
     out = Path(args.out)
     if out.is_dir():
         raise MbaError(f"--out '{args.out}' is a directory; allowed: a checkpoint file name")
-    res = train(args.scenario, args.episodes, seed=args.seed, config=args.config,
-                checkpoint=args.checkpoint, backend=args.backend, bump_mode=args.bump_mode,
-                max_steps=args.max_steps, noise_sigma=args.noise,
-                progress=not args.quiet and sys.stderr.isatty(), out=out)
+    scenario = load_scenario(args.scenario)
+    checkpoint = None if args.checkpoint is None else load_checkpoint(args.checkpoint)
+    config = None if args.config is None else load_config(args.config)
+    options = dict(seed=args.seed, config=config, checkpoint=checkpoint,
+                   bump_mode=args.bump_mode, max_steps=args.max_steps, noise_sigma=args.noise)
+    try:
+        check_overwrite(out, CHECKPOINT_KIND, force=args.force, option="--out")
+    except MbaError:
+        # A bad input is reported before the refusal: set the agent up (on the model,
+        # no episode, nothing written) so that a mismatched checkpoint says so.
+        train(scenario, 0, backend="model", **options)
+        raise
+    res = train(scenario, args.episodes, backend=args.backend,
+                progress=not args.quiet and sys.stderr.isatty(), out=out, **options)
     h = res.history
     last = h[-min(len(h), 20):]
     reached = sum(e["reached"] for e in last)
@@ -241,9 +283,18 @@ def cmd_train(args):
 
 def cmd_run(args):
     from .run import run
+    try:
+        check_output_dir(args.out, _run_outputs(args), force=args.force, option="--out")
+    except MbaError:
+        _check_run_inputs(args)      # a bad input is reported before the refusal
+        raise
+    try:                             # (the waves are opened before the run writes it)
+        Path(args.out).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise MbaError(f"--out {args.out}: cannot make the directory: {exc.strerror}") from None
     s = run(args.scenario, args.backend, seed=args.seed, checkpoint=args.checkpoint,
             config=args.config, steps=args.steps, learn=not args.no_learn, waves=args.waves,
-            out_dir=args.out, build_dir=args.build_dir)
+            out_dir=args.out, build_dir=args.build_dir, rewrite=args.sim_verilog)
     rows = [("scenario", s["scenario"]), ("backend", s["backend"]), ("seed", s["seed"]),
             ("reached goal", "yes" if s["reached_goal"] else "no"), ("steps", s["steps"]),
             ("bumps", s["bumps"]), ("path length", f"{s['path_length_cm']:.0f} cm"),
@@ -259,6 +310,31 @@ def cmd_run(args):
         print(f"{k:<{width}}  {v}")
     print(f"wrote {args.out}/summary.json, trace.csv, trajectory.png")
     return 0
+
+
+def _run_outputs(args):
+    """The files ``mba run`` writes into ``--out``, and their kinds."""
+    outputs = {"summary.json": RUN_SUMMARY, "trace.csv": TRACE_CSV, "trajectory.png": PNG}
+    if args.waves:
+        if args.backend in ("icarus", "verilator"):
+            outputs.update({"*.fst": WAVES, "*.vcd": WAVES})     # the simulator's names
+        else:
+            outputs["waves.*.vcd"] = WAVES                     # waves.K.vcd, decoder K
+    return outputs
+
+
+def _check_run_inputs(args):
+    from firmware.checkpoint import load_checkpoint
+    from firmware.config import load_config
+    from .cosim.backends import BACKENDS
+    from .world.scenario import load_scenario
+    if args.backend not in BACKENDS:
+        raise MbaError(f"unknown backend {args.backend!r}: choose one of {', '.join(BACKENDS)}")
+    load_scenario(args.scenario)
+    if args.checkpoint is not None:
+        load_checkpoint(args.checkpoint)
+    if args.config is not None:
+        load_config(args.config)
 
 
 if __name__ == "__main__":

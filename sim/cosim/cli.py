@@ -3,11 +3,20 @@
 from pathlib import Path
 
 from hdl.contract.errors import MbaError
+from hdl.contract.fileio import (FORCE_HELP, VERILOG, WAVES, check_output_dir,
+                                 check_overwrite)
 from hdl.contract.options import (add_decoder_options, add_learning_options, learning_from_args,
                       params_from_args)
 
 from .decode_job import run_decode
-from .stream import parse_range, read_inputs, table_json
+from .runner import add_sim_verilog_option
+from .stream import (DECODE_CSV, INPUT_CSV, TABLE_JSON, parse_range, read_inputs,
+                     table_json)
+
+#: The files ``mba demo`` writes into ``--out``, and their kinds.
+DEMO_OUTPUTS = {"inputs.csv": INPUT_CSV, "decode-model.csv": DECODE_CSV,
+                "decode-amaranth.csv": DECODE_CSV, "state.json": TABLE_JSON,
+                "arm_decoder.v": VERILOG}
 
 
 def register(sub):
@@ -30,6 +39,8 @@ def register(sub):
                    "(icarus) or a VCD (verilator)")
     p.add_argument("--build-dir", metavar="DIR",
                    help="icarus/verilator: build here (default: a temporary directory)")
+    add_sim_verilog_option(p)
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
     add_decoder_options(p)
     add_learning_options(p)
     p.set_defaults(func=_decode)
@@ -41,6 +52,7 @@ def register(sub):
     p.add_argument("--out", default="runs/demo", metavar="DIR")
     p.add_argument("--rows", type=int, default=600)
     p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.set_defaults(func=_demo)
 
 
@@ -60,14 +72,31 @@ def _decode(args):
             lo = min(r[i] for r in rows)
             hi = max(r[i] for r in rows)
             ranges.append((lo, hi if hi > lo else lo + 1))
+    # every output checked before anything is written (docs/inputs.md)
+    if not args.force and _same_file(args.input, args.out):
+        raise MbaError(f"--out {args.out} is the --input file; allowed: another file name, "
+                       "or --force to replace the input by its decode")
+    check_overwrite(args.out, DECODE_CSV, force=args.force, option="--out")
+    if args.state_out:
+        check_overwrite(args.state_out, TABLE_JSON, force=args.force, option="--state-out")
+    if args.waves:
+        check_overwrite(args.waves, WAVES, force=args.force, option="--waves")
     text, table, regs = run_decode(args.backend, params, learning, rows, ranges,
-                                   waves=args.waves, build_dir=args.build_dir)
+                                   waves=args.waves, build_dir=args.build_dir,
+                                   rewrite=args.sim_verilog)
     atomic_write_text(args.out, text)
     used = sum(n.valid for n in table)
     if args.state_out:
         atomic_write_text(args.state_out, table_json(params, learning, table, regs))
     print(f"{args.backend}: {len(rows)} inputs decoded, {used} neurons in use; wrote {args.out}")
     return 0
+
+
+def _same_file(a, b):
+    try:
+        return Path(a).samefile(b)
+    except (OSError, ValueError):
+        return False
 
 
 def _demo(args):
@@ -79,6 +108,11 @@ def _demo(args):
     from hdl.contract.fileio import atomic_write_text
     from hdl.contract.params import DecoderParams, LearningParams
     out = Path(args.out)
+    if args.rows < 1:
+        raise MbaError(f"--rows {args.rows} is out of range; allowed: >= 1")
+    if not 0 <= args.seed < 2 ** 63:
+        raise MbaError(f"--seed {args.seed} is out of range; allowed: 0 <= S < 2**63")
+    check_output_dir(out, DEMO_OUTPUTS, force=args.force, option="--out")
     params = DecoderParams(neurons=32, dims=2, lanes=2)
     learning = LearningParams()
     rng = np.random.default_rng(args.seed)

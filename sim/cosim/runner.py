@@ -16,7 +16,7 @@ from hdl.contract.errors import MbaError
 from hdl.tools import verilator_env
 
 __all__ = ["SIMULATORS", "Build", "shape_id", "build", "run", "PARAMS_ENV", "CLOCK_ENV",
-           "clock_wrapper"]
+           "clock_wrapper", "add_sim_verilog_option"]
 
 SIMULATORS = ("icarus", "verilator")
 #: Environment variable carrying the decoder shape (JSON) into the cocotb test module.
@@ -28,6 +28,16 @@ CLOCK_NS = 10
 TOPLEVEL = "arm_decoder"
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_BUILD_ROOT = ROOT / "sim_build"
+
+
+def add_sim_verilog_option(parser):
+    """``--sim-verilog``: which Verilog the cocotb backends simulate (``mba run``,
+    ``mba decode``); :func:`build` checks the value."""
+    parser.add_argument(
+        "--sim-verilog", default="proven", metavar="REWRITE",
+        help="icarus/verilator: exact (mba verilog's file as written), proven (the default: "
+             "rewritten for speed, equivalent by a yosys proof) or gated (Icarus only: "
+             "faster still, correct by Icarus's event ordering, which no tool here proves)")
 
 
 def shape_id(params):

@@ -25,7 +25,8 @@ Format (cm and degrees; ``#`` marks optional keys with their defaults)::
     # noise_sigma = 0                 # cm, Gaussian noise on every reading
     # dropout = 0                     # probability that a reading is lost (reads 660)
 
-``walls`` and ``boxes`` may be left out (an empty room). A bad file raises
+``walls`` and ``boxes`` may be left out (an empty room). Every coordinate and length
+lies within +-1e6 cm (:data:`MAX_CM`); a UTF-8 byte order mark is allowed. A bad file raises
 :class:`~sim.world.errors.WorldError` with one line naming the file, the key and what is
 allowed.
 """
@@ -271,23 +272,30 @@ def load_scenario(spec):
     text = str(spec)
     path = Path(text)
     names = builtin_names()
-    if text in names and not path.exists():
+    try:
+        exists, is_dir = path.exists(), path.is_dir()
+    except (OSError, ValueError) as exc:   # a name too long, a NUL byte
+        raise WorldError(f"scenario {_show(text)}: not a usable file name "
+                         f"({getattr(exc, 'strerror', None) or exc}); allowed: a path to a "
+                         f".toml file or one of {', '.join(names)}") from None
+    if text in names and not exists:
         res = resources.files("sim.world") / "scenarios" / f"{text}.toml"
         return parse_scenario(res.read_text(encoding="utf-8"), source=f"builtin:{text}")
-    if not path.exists():
+    if not exists:
         raise WorldError(
             f"scenario '{text}' not found: no such file and no built-in of that name; "
             f"allowed: a path to a .toml file or one of {', '.join(names)}")
-    if path.is_dir():
+    if is_dir:
         raise WorldError(f"scenario '{text}' is a directory; allowed: a .toml file or a built-in name")
     try:
         raw = path.read_bytes()
     except OSError as exc:
         raise WorldError(f"{text}: cannot read the scenario file ({exc.strerror})") from None
     try:
-        content = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise WorldError(f"{text}: not a UTF-8 text file; allowed: a TOML scenario file") from None
+        content = raw.decode("utf-8-sig")      # a byte order mark is allowed
+    except UnicodeDecodeError as exc:
+        raise WorldError(f"{text}: not a UTF-8 text file (byte {exc.start}); allowed: a TOML "
+                         "scenario file") from None
     return parse_scenario(content, source=text)
 
 
@@ -309,6 +317,12 @@ def parse_scenario(text, source="<string>"):
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise WorldError(f"{source}: TOML syntax error: {exc}") from None
+    except RecursionError:
+        raise WorldError(f"{source}: TOML that this reader cannot take: arrays or tables "
+                         "nested too deeply; allowed: a scenario file (docs/world.md)") from None
+    except ValueError as exc:      # an integer of more than 4300 digits
+        raise WorldError(f"{source}: TOML that this reader cannot take: "
+                         f"{str(exc).split(';')[0]}") from None
     return scenario_from_dict(data, source=source)
 
 
@@ -378,16 +392,27 @@ def make_scenario(*, name="custom", description="", size=(1200.0, 1200.0), walls
 # --------------------------------------------------------------------------- validation
 
 
-def _show(value):
-    """A value as TOML-ish text for an error message, kept short."""
+#: The largest coordinate or length a scenario may give, in cm (10 km; the robot is
+#: 120 cm long, its range finders reach 660 cm).
+MAX_CM = 1e6
+
+
+def _show(value, depth=0):
+    """A value as TOML-ish text for an error message, kept short (and on one line)."""
+    if depth > 5:
+        return "..."
     if isinstance(value, str):
-        text = repr(value)
+        text = repr(value[:80])
     elif isinstance(value, bool):
         text = "true" if value else "false"
+    elif isinstance(value, int) and value.bit_length() > 128:
+        text = f"<an integer of {len(str(value))} digits>" if value.bit_length() < 14000 \
+            else "<a huge integer>"
     elif isinstance(value, dict):
-        text = "{" + ", ".join(f"{k} = {_show(v)}" for k, v in value.items()) + "}"
+        items = list(value.items())[:8]
+        text = "{" + ", ".join(f"{_key(k)} = {_show(v, depth + 1)}" for k, v in items) + "}"
     elif isinstance(value, (list, tuple)):
-        text = "[" + ", ".join(_show(v) for v in value) + "]"
+        text = "[" + ", ".join(_show(v, depth + 1) for v in value[:8]) + "]"
     elif isinstance(value, float) and value.is_integer():
         text = str(int(value))
     else:
@@ -395,8 +420,22 @@ def _show(value):
     return text if len(text) <= 60 else text[:57] + "..."
 
 
+def _key(key):
+    """A TOML key for a message (inside quotes): as is if it is plain, else escaped, and
+    shortened."""
+    text = str(key)
+    if not text.isprintable():
+        text = repr(text)[1:-1]
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def _is_number(v):
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return False
+    try:
+        return math.isfinite(v)
+    except OverflowError:      # an integer too large for a float
+        return False
 
 
 class _Validator:
@@ -413,7 +452,7 @@ class _Validator:
         where = f"in [{section}]" if section else "at the top level"
         for key in table:
             if key not in allowed:
-                self.fail("", f"unknown key '{key}' {where}; allowed: {', '.join(allowed)}")
+                self.fail("", f"unknown key '{_key(key)}' {where}; allowed: {', '.join(allowed)}")
         for key in _REQUIRED[section]:
             if key not in table:
                 if section:
@@ -435,10 +474,15 @@ class _Validator:
             self.fail(where, f"must be a string, got {_show(value)}")
         return value
 
-    def number(self, value, where, lo=None, hi=None, lo_open=False, unit=""):
+    def number(self, value, where, lo=None, hi=None, lo_open=False, unit="", cap=None):
+        """A finite number within [lo, hi] (``lo_open``: above lo) and at most ``cap``
+        (a sanity bound, reported on its own)."""
         if not _is_number(value):
             self.fail(where, f"must be a number{unit}, got {_show(value)}")
         value = float(value)
+        if cap is not None and value > cap:
+            self.fail(where, f"= {_show(value)} is out of range; allowed: value <= "
+                      f"{_show(float(cap))}{unit}")
         bad_lo = lo is not None and (value <= lo if lo_open else value < lo)
         bad_hi = hi is not None and value > hi
         if bad_lo or bad_hi:
@@ -462,6 +506,9 @@ class _Validator:
         if (not isinstance(value, list) or len(value) != 2
                 or not all(_is_number(v) for v in value)):
             self.fail(where, f"must be {what}, got {_show(value)}")
+        if not all(-MAX_CM <= v <= MAX_CM for v in value):
+            self.fail(where, f"= {_show(value)} is out of range; allowed: numbers from "
+                      f"{_show(-MAX_CM)} to {_show(MAX_CM)} (cm)")
         return (float(value[0]), float(value[1]))
 
     def choice(self, value, where, allowed):
@@ -487,7 +534,7 @@ class _Validator:
         default_t = DEFAULT_WALL_THICKNESS
         if "wall_thickness" in world:
             default_t = self.number(world["wall_thickness"], "[world] wall_thickness",
-                                    lo=0, lo_open=True, unit=" (cm)")
+                                    lo=0, lo_open=True, cap=MAX_CM, unit=" (cm)")
         walls = self.walls(world.get("walls", []), default_t)
         boxes = self.boxes(world.get("boxes", []))
 
@@ -502,7 +549,8 @@ class _Validator:
 
         goal_t = self.table(data, "goal")
         goal = self.point(goal_t["position"], "[goal] position")
-        radius = self.number(goal_t["radius"], "[goal] radius", lo=0, lo_open=True, unit=" (cm)")
+        radius = self.number(goal_t["radius"], "[goal] radius", lo=0, lo_open=True, cap=MAX_CM,
+                             unit=" (cm)")
 
         run = self.table(data, "run")
         task = self.choice(run["task"], "[run] task", TASKS)
@@ -515,7 +563,8 @@ class _Validator:
         noise = 0.0
         dropout = 0.0
         if "noise_sigma" in sensors:
-            noise = self.number(sensors["noise_sigma"], "[sensors] noise_sigma", lo=0, unit=" (cm)")
+            noise = self.number(sensors["noise_sigma"], "[sensors] noise_sigma", lo=0, cap=MAX_CM,
+                                unit=" (cm)")
         if "dropout" in sensors:
             dropout = self.number(sensors["dropout"], "[sensors] dropout", lo=0, hi=1)
             if dropout >= 1:
@@ -539,12 +588,13 @@ class _Validator:
             if isinstance(item, dict):
                 for key in item:
                     if key not in ("points", "thickness"):
-                        self.fail("", f"unknown key '{key}' in {w}; allowed: points, thickness")
+                        self.fail("", f"unknown key '{_key(key)}' in {w}; allowed: points, "
+                                  "thickness")
                 if "points" not in item:
                     self.fail(w, "is missing key 'points'; required: points, optional: thickness")
                 if "thickness" in item:
                     thickness = self.number(item["thickness"], f"{w}.thickness", lo=0,
-                                            lo_open=True, unit=" (cm)")
+                                            lo_open=True, cap=MAX_CM, unit=" (cm)")
                 pts = item["points"]
             else:
                 pts = item
@@ -572,7 +622,8 @@ class _Validator:
                           f"got {_show(item)}")
             for key in item:
                 if key not in ("center", "size", "angle"):
-                    self.fail("", f"unknown key '{key}' in {w}; allowed: center, size, angle")
+                    self.fail("", f"unknown key '{_key(key)}' in {w}; allowed: center, size, "
+                              "angle")
             for key in ("center", "size"):
                 if key not in item:
                     self.fail(w, f"is missing key '{key}'; required: center, size; optional: angle")

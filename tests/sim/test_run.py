@@ -56,3 +56,14 @@ def test_run_errors(tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err
     assert main(["run", "--scenario", "nowhere", "--out", str(tmp_path)]) == 2
     assert capsys.readouterr().err.count("\n") == 1
+
+
+@pytest.mark.parametrize("backend,rewrite,words", [
+    ("verilator", "gated", "the gated rewrite is for Icarus only"),
+    ("icarus", "fast", "unknown Verilog rewrite 'fast'; allowed: exact, proven, gated"),
+])
+def test_sim_verilog_errors(tmp_path, capsys, backend, rewrite, words):
+    rc = main(["run", "--scenario", "open_place", "--backend", backend, "--steps", "5",
+               "--sim-verilog", rewrite, "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and words in err, err
