@@ -25,7 +25,8 @@ from amaranth.lib import wiring
 from .bus import SLVERR, AxiLiteSlave
 from .contract.errors import MbaError
 
-__all__ = ["AxiLiteSlaveProperties", "DecoderProperties", "check", "sby_available"]
+__all__ = ["AxiLiteSlaveProperties", "DecoderProperties", "BusyWriteProperties", "check",
+           "sby_available"]
 
 
 class AxiLiteSlaveProperties(wiring.Component):
@@ -337,4 +338,76 @@ class DecoderProperties(wiring.Component):
                 Cover(read & (addr == result.offset) & (f(result, "COUNT") >= 2)),
                 Cover(read & (addr == status.offset) & f(status, "PRUNED")),
             ]
+        return m
+
+
+class BusyWriteProperties(wiring.Component):
+    """A write refused while BUSY changes nothing: two decoders' states (:class:`~.
+    decoder_state.DecoderState`, a small shape) side by side, driven alike by one free
+    register-bus requester, one free decode engine and one free ``start``, except that
+    the solver may withhold from the second any write that reaches the first while it is
+    BUSY (the first refuses it).
+
+    Asserted: at every cycle the two answer the bus alike (outside the withheld
+    transaction), drive every signal towards the engine alike (registers, memory read
+    data, the LFSR's draw), and agree on BUSY and irq. So no refused write, to any
+    address, can change a register, the table, the LFSR or a result, now or later.
+    """
+
+    def __init__(self, params):
+        self.params = params
+        super().__init__({})
+
+    def elaborate(self, platform):
+        from .decoder_state import DecoderState
+        m = Module()
+        m.submodules.a = a = DecoderState(self.params)
+        m.submodules.b = b = DecoderState(self.params)
+        rst = ResetSignal()
+        m.d.comb += Assume(rst == Initial())
+        # One free engine for both; what each state drives towards it must agree.
+        for (path, member, va), (_, _, vb) in zip(a.engine.signature.flatten(a.engine),
+                                                  b.engine.signature.flatten(b.engine)):
+            if member.flow == wiring.In:
+                x = AnySeq(Shape.cast(va.shape()))
+                m.d.comb += [va.eq(x), vb.eq(x)]
+            else:
+                # (in the reset cycle the memories' read registers hold any value)
+                with m.If(~rst):
+                    m.d.comb += Assert(Value.cast(va) == Value.cast(vb))
+        start = AnySeq(1)
+        m.d.comb += [a.start.eq(start), b.start.eq(start)]
+        # One requester: a request is held until the first state acknowledges it.
+        req = {n: AnySeq(len(getattr(a.bus, n))) for n in ("valid", "write", "addr",
+                                                           "wdata", "wstrb")}
+        held = Signal()
+        q = {n: Signal(len(v), name=f"held_{n}") for n, v in req.items() if n != "valid"}
+        m.d.sync += [held.eq(req["valid"] & ~a.bus.ack), *[q[n].eq(req[n]) for n in q]]
+        with m.If(~rst & held):
+            m.d.comb += Assume(req["valid"] & (req["write"] == q["write"])
+                               & (req["addr"] == q["addr"]) & (req["wdata"] == q["wdata"])
+                               & (req["wstrb"] == q["wstrb"]))
+        # Withhold from b a write that a sees while BUSY, until a acknowledges it.
+        withhold = AnySeq(1)
+        withheld = Signal()
+        skip = Signal()
+        m.d.comb += skip.eq(withheld | (req["valid"] & ~held & req["write"] & a.busy & withhold))
+        with m.If(skip & a.bus.ack):
+            m.d.sync += withheld.eq(0)
+        with m.Elif(skip):
+            m.d.sync += withheld.eq(1)
+        for n, v in req.items():
+            m.d.comb += getattr(a.bus, n).eq(v)
+            m.d.comb += getattr(b.bus, n).eq(v & ~skip if n == "valid" else v)
+        with m.If(skip & a.bus.ack):
+            m.d.comb += Assert(a.bus.err)           # it was refused
+        with m.If(~skip):
+            m.d.comb += Assert((a.bus.ack == b.bus.ack) & (a.bus.rdata == b.bus.rdata)
+                               & (a.bus.err == b.bus.err))
+        m.d.comb += Assert((a.busy == b.busy) & (a.irq == b.irq))
+        # Not vacuous: a write withheld, then a read answered by both.
+        did = Signal()
+        with m.If(skip):
+            m.d.sync += did.eq(1)
+        m.d.comb += Cover(did & ~skip & a.bus.ack & ~a.bus.write)
         return m

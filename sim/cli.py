@@ -37,7 +37,6 @@ TRACE_CSV = lines_kind("a run trace CSV (trace.csv of mba run)", lambda line: Tr
                        first=lambda line: line.startswith("step,x_cm,y_cm,heading_deg,"))
 
 
-
 def build_parser():
     parser = argparse.ArgumentParser(
         prog="mba",

@@ -206,6 +206,8 @@ class DecoderDigest:
 
 
 def trace_csv(trace, names):
+    """``trace.csv`` of a recorded episode: one row per :class:`StepRecord`, with the
+    output, reward and active count of each module in ``names``."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     head = ["step", "x_cm", "y_cm", "heading_deg", "phi_deg", "alpha_deg", "goal_distance_cm",

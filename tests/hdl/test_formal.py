@@ -4,7 +4,8 @@ proven by k-induction, and every cover reached (so that the proof is not vacuous
 import pytest
 
 from hdl.contract.params import DecoderParams
-from hdl.properties import AxiLiteSlaveProperties, DecoderProperties, check
+from hdl.properties import (AxiLiteSlaveProperties, BusyWriteProperties,
+                            DecoderProperties, check)
 
 DEPTH = 24      # > the acceptance bound (17 cycles), so the induction sees a whole wait
 
@@ -31,5 +32,16 @@ def test_decoder_bounded(tmp_path):
 
 def test_decoder_covers(tmp_path):
     summary = check(DecoderProperties(SMALL), "cover", depth=18, workdir=tmp_path)
+    print(summary)
+    assert "DONE (PASS" in summary
+
+
+@pytest.mark.parametrize("mode,depth", [("bmc", 6), ("cover", 12)])
+def test_a_write_refused_while_busy_changes_nothing(mode, depth, tmp_path):
+    """Two decoders' states driven alike but for one write withheld from the second
+    while the first is BUSY: they stay indistinguishable. Depth 6 (~30 s with z3; 7
+    takes ~2 min, 8 over 6): a refused write in the first cycles after reset and its
+    effects through step 5, seen at once in what the states drive to the engine."""
+    summary = check(BusyWriteProperties(SMALL), mode, depth=depth, workdir=tmp_path)
     print(summary)
     assert "DONE (PASS" in summary

@@ -23,7 +23,7 @@ import pytest
 from hdl import (bus, centre_update, control, decoder_state, distance, neuron_unit,
                  normaliser, pruning, threshold_update)
 from hdl.contract.errors import MbaError
-from hdl.contract.model import ArmDecoderModel, OKAY, SLVERR
+from hdl.contract.model import ArmDecoderModel, SLVERR
 from hdl.contract.params import DecoderParams, LearningParams
 from hdl.contract.regmap import register_map
 from hdl.properties import AxiLiteSlaveProperties, check
