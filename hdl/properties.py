@@ -29,6 +29,22 @@ __all__ = ["AxiLiteSlaveProperties", "DecoderProperties", "BusyWriteProperties",
            "sby_available"]
 
 
+def _held(m, valid, ready, payload, name):
+    """A handshake's "VALID held with its payload until READY", as two values:
+    ``waiting`` (VALID without READY in the last cycle) and ``steady`` (VALID now, and
+    each of ``payload`` as it was then). Harnesses assume or assert
+    ``waiting -> steady``; the registers load every cycle, so call this outside any
+    ``m.If``."""
+    waiting = Signal(name=f"{name}_waiting")
+    m.d.sync += waiting.eq(valid & ~ready)
+    steady = valid
+    for k, value in enumerate(payload):
+        last = Signal.like(value, name=f"{name}_last{k}")
+        m.d.sync += last.eq(value)
+        steady = steady & (value == last)
+    return waiting, steady
+
+
 class AxiLiteSlaveProperties(wiring.Component):
     """The AXI4-Lite slave (:class:`~.bus.AxiLiteSlave`) between a free AXI4-Lite manager
     and a free register bus.
@@ -74,26 +90,13 @@ class AxiLiteSlaveProperties(wiring.Component):
         rst = ResetSignal()
         m.d.comb += Assume(rst == Initial())
 
-        def past(value, name):
-            """``value`` one cycle ago (its reset value in the first cycle). Call it
-            outside any ``m.If``: the register must load every cycle."""
-            s = Signal.like(value, name=f"past_{name}")
-            m.d.sync += s.eq(value)
-            return s
-
         # ------------------------------------------------------------ environment
-        aw_wait = past(axi.awvalid & ~axi.awready, "aw_wait")
-        w_wait = past(axi.wvalid & ~axi.wready, "w_wait")
-        ar_wait = past(axi.arvalid & ~axi.arready, "ar_wait")
-        awaddr, wdata, wstrb, araddr = (past(axi.awaddr, "awaddr"), past(axi.wdata, "wdata"),
-                                        past(axi.wstrb, "wstrb"), past(axi.araddr, "araddr"))
-        with m.If(~rst):
-            with m.If(aw_wait):
-                m.d.comb += Assume(axi.awvalid & (axi.awaddr == awaddr))
-            with m.If(w_wait):
-                m.d.comb += Assume(axi.wvalid & (axi.wdata == wdata) & (axi.wstrb == wstrb))
-            with m.If(ar_wait):
-                m.d.comb += Assume(axi.arvalid & (axi.araddr == araddr))
+        for waiting, steady in (
+                _held(m, axi.awvalid, axi.awready, [axi.awaddr], "aw"),
+                _held(m, axi.wvalid, axi.wready, [axi.wdata, axi.wstrb], "w"),
+                _held(m, axi.arvalid, axi.arready, [axi.araddr], "ar")):
+            with m.If(~rst & waiting):
+                m.d.comb += Assume(steady)
         m.d.comb += Assume(~reg.ack | reg.valid)
         req_age = Signal(range(self.ack_within + 2))
         m.d.sync += req_age.eq(Mux(reg.valid & ~reg.ack, req_age + 1, 0))
@@ -128,15 +131,11 @@ class AxiLiteSlaveProperties(wiring.Component):
             # the slave is busy exactly while a transaction is outstanding (inductive)
             Assert((w_out | r_out) == (reg.valid | axi.bvalid | axi.rvalid)),
         ]
-        b_wait = past(axi.bvalid & ~axi.bready, "b_wait")
-        r_wait = past(axi.rvalid & ~axi.rready, "r_wait")
-        bresp, rresp, rdata = (past(axi.bresp, "bresp"), past(axi.rresp, "rresp"),
-                               past(axi.rdata, "rdata"))
-        with m.If(~rst):
-            with m.If(b_wait):
-                m.d.comb += Assert(axi.bvalid & (axi.bresp == bresp))
-            with m.If(r_wait):
-                m.d.comb += Assert(axi.rvalid & (axi.rresp == rresp) & (axi.rdata == rdata))
+        for waiting, steady in (
+                _held(m, axi.bvalid, axi.bready, [axi.bresp], "b"),
+                _held(m, axi.rvalid, axi.rready, [axi.rresp, axi.rdata], "r")):
+            with m.If(~rst & waiting):
+                m.d.comb += Assert(steady)
         # The response says what the register bus answered.
         answered = Signal(2)
         answered_data = Signal(32)
@@ -147,12 +146,10 @@ class AxiLiteSlaveProperties(wiring.Component):
         with m.If(axi.rvalid):
             m.d.comb += Assert((axi.rresp == answered) & (axi.rdata == answered_data))
         # A register-bus request is steady until its ack, and carries what was accepted.
-        q_wait = past(reg.valid & ~reg.ack, "q_wait")
-        q = [past(reg.addr, "addr"), past(reg.write, "write"), past(reg.wdata, "wdata_q"),
-             past(reg.wstrb, "wstrb_q")]
-        with m.If(~rst & q_wait):
-            m.d.comb += Assert(reg.valid & (reg.addr == q[0]) & (reg.write == q[1])
-                               & (reg.wdata == q[2]) & (reg.wstrb == q[3]))
+        waiting, steady = _held(m, reg.valid, reg.ack,
+                                [reg.addr, reg.write, reg.wdata, reg.wstrb], "req")
+        with m.If(~rst & waiting):
+            m.d.comb += Assert(steady)
         with m.If(reg.valid):
             m.d.comb += Assert(reg.write == w_out)
         # Bounded acceptance, whatever the other channel does.
@@ -289,16 +286,10 @@ class DecoderProperties(wiring.Component):
         rst = ResetSignal()
         m.d.comb += Assume(rst == Initial())
         # The requester holds its request until ack.
-        held = Signal()
-        q = [Signal.like(s, name=f"held_{n}") for n, s in
-             (("write", bus.write), ("addr", bus.addr), ("wdata", bus.wdata),
-              ("wstrb", bus.wstrb))]
-        m.d.sync += [held.eq(bus.valid & ~bus.ack),
-                     *[r.eq(s) for r, s in zip(q, (bus.write, bus.addr, bus.wdata,
-                                                   bus.wstrb))]]
+        held, steady = _held(m, bus.valid, bus.ack,
+                             [bus.write, bus.addr, bus.wdata, bus.wstrb], "req")
         with m.If(~rst & held):
-            m.d.comb += Assume(bus.valid & (bus.write == q[0]) & (bus.addr == q[1])
-                               & (bus.wdata == q[2]) & (bus.wstrb == q[3]))
+            m.d.comb += Assume(steady)
         # A decode or a clear ends.
         bound = -(-p.neurons // p.lanes) + 3 + p.neurons
         busy_for = Signal(range(bound + 2))
@@ -380,13 +371,10 @@ class BusyWriteProperties(wiring.Component):
         # One requester: a request is held until the first state acknowledges it.
         req = {n: AnySeq(len(getattr(a.bus, n))) for n in ("valid", "write", "addr",
                                                            "wdata", "wstrb")}
-        held = Signal()
-        q = {n: Signal(len(v), name=f"held_{n}") for n, v in req.items() if n != "valid"}
-        m.d.sync += [held.eq(req["valid"] & ~a.bus.ack), *[q[n].eq(req[n]) for n in q]]
+        held, steady = _held(m, req["valid"], a.bus.ack,
+                             [req[n] for n in ("write", "addr", "wdata", "wstrb")], "req")
         with m.If(~rst & held):
-            m.d.comb += Assume(req["valid"] & (req["write"] == q["write"])
-                               & (req["addr"] == q["addr"]) & (req["wdata"] == q["wdata"])
-                               & (req["wstrb"] == q["wstrb"]))
+            m.d.comb += Assume(steady)
         # Withhold from b a write that a sees while BUSY, until a acknowledges it.
         withhold = AnySeq(1)
         withheld = Signal()
