@@ -39,7 +39,7 @@ import numpy as np
 from hdl.contract.errors import MbaError
 from hdl.contract.fileio import OutputKind, atomic_write_bytes
 from hdl.contract.params import MAX_DIMS
-from .config import config_from_dict
+from .config import config_from_dict, show_value
 
 __all__ = ["FORMAT", "VERSION", "Checkpoint", "save_checkpoint", "load_checkpoint",
            "restore", "checkpoint_of", "is_checkpoint", "CHECKPOINT_KIND"]
@@ -157,9 +157,9 @@ def load_checkpoint(path):
             meta = members.meta()
             if not isinstance(meta, dict) or meta.get("format") != FORMAT:
                 raise MbaError(f"{src}: not an mba checkpoint (format "
-                               f"{_short(meta.get('format')) if isinstance(meta, dict) else None})")
+                               f"{show_value(meta.get('format')) if isinstance(meta, dict) else None})")
             if meta.get("version") != VERSION:
-                raise MbaError(f"{src}: checkpoint format version {_short(meta.get('version'))}; "
+                raise MbaError(f"{src}: checkpoint format version {show_value(meta.get('version'))}; "
                                f"this mba reads version {VERSION}")
             return _validate(src, meta, members.array)
     except MbaError:
@@ -167,16 +167,7 @@ def load_checkpoint(path):
     except _CORRUPT as exc:
         text = str(exc).splitlines()[0] if str(exc).strip() else "unreadable"
         raise MbaError(f"{src}: corrupt or truncated checkpoint ({type(exc).__name__}: "
-                       f"{_short(text, 120, quote=False)})") from None
-
-
-def _short(value, limit=60, quote=True):
-    """A value for a message: one line, at most ``limit`` characters."""
-    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 128:
-        return f"<an integer of {len(str(value))} digits>" if value.bit_length() < 14000 \
-            else "<a huge integer>"
-    text = repr(value) if quote else str(value).encode("unicode_escape").decode("ascii")
-    return text if len(text) <= limit else text[:limit - 3] + "..."
+                       f"{show_value(text, 120, quote=False)})") from None
 
 
 class _Members:
@@ -227,7 +218,7 @@ class _Members:
             raise MbaError(f"{bad}: array '{key}' holds Python objects; allowed: {what} "
                            "(checkpoints are never unpickled)")
         if shp != shape:
-            raise MbaError(f"{bad}: array '{key}' has shape {_short(shp)}, its configuration "
+            raise MbaError(f"{bad}: array '{key}' has shape {show_value(shp)}, its configuration "
                            f"needs {shape}")
         if dtype.kind not in kinds:
             raise MbaError(f"{bad}: array '{key}' is {dtype}; allowed: {what}")
@@ -297,7 +288,7 @@ def _validate(src, meta, array):
             ("history", lambda x: isinstance(x, list), "a list"),
             ("backend", lambda x: isinstance(x, str), "a string")):
         if key in info and not ok(info[key]):
-            raise MbaError(f"{bad}: info {key} = {_short(info[key])} is not allowed; "
+            raise MbaError(f"{bad}: info {key} = {show_value(info[key])} is not allowed; "
                            f"allowed: {allowed}")
     return Checkpoint(config, out_mods, states, info, src)
 
@@ -342,7 +333,7 @@ def restore(agent, ck):
     try:
         agent.load_state(ck.states)
     except (ValueError, TypeError, KeyError, IndexError, OverflowError, AttributeError) as exc:
-        raise MbaError(f"{src}: corrupt checkpoint: {_short(str(exc), 120, quote=False)}") \
+        raise MbaError(f"{src}: corrupt checkpoint: {show_value(str(exc), 120, quote=False)}") \
             from None
 
 

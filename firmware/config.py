@@ -342,12 +342,13 @@ def config_from_dict(data, source="<dict>"):
     return cfg
 
 
-def _show(value, limit=60):
-    """A value for a message: one line, at most ``limit`` characters."""
+def show_value(value, limit=60, quote=True):
+    """A value for a message (config and checkpoint errors): one line, at most ``limit``
+    characters; ``quote=False`` shows a string without quotes, escaped."""
     if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 128:
         return f"<an integer of {len(str(value))} digits>" if value.bit_length() < 14000 \
             else "<a huge integer>"
-    text = repr(value)
+    text = repr(value) if quote else str(value).encode("unicode_escape").decode("ascii")
     return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
@@ -373,7 +374,7 @@ def _finite(value):
 
 def _check_seed(source, seed):
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 63:
-        raise MbaError(f"{source}: seed = {_show(seed)} is not allowed; allowed: an integer "
+        raise MbaError(f"{source}: seed = {show_value(seed)} is not allowed; allowed: an integer "
                        "0 <= seed < 2**63")
 
 
@@ -387,16 +388,16 @@ def _senses(source, table):
             raise MbaError(f"{source}: [senses] unknown key '{_key(key)}'; allowed: "
                            f"{', '.join(names)}")
         if not _finite(value):
-            raise MbaError(f"{source}: [senses] {key} = {_show(value)} is not allowed; allowed: "
+            raise MbaError(f"{source}: [senses] {key} = {show_value(value)} is not allowed; allowed: "
                            "a number")
         if key == "u_zero" and value not in (0, 1):
-            raise MbaError(f"{source}: [senses] u_zero = {_show(value)} is not allowed; allowed: "
+            raise MbaError(f"{source}: [senses] u_zero = {show_value(value)} is not allowed; allowed: "
                            "0 or 1")
         if key in ("vacancy_a", "vacancy_b") and not 0 <= value <= 1:
-            raise MbaError(f"{source}: [senses] {key} = {_show(value)} is out of range; allowed: "
+            raise MbaError(f"{source}: [senses] {key} = {show_value(value)} is out of range; allowed: "
                            "0 to 1")
         if key not in ("u_zero", "vacancy_a", "vacancy_b") and value < 0:
-            raise MbaError(f"{source}: [senses] {key} = {_show(value)} is out of range; "
+            raise MbaError(f"{source}: [senses] {key} = {show_value(value)} is out of range; "
                            "allowed: >= 0")
         out[key] = float(value)
     return out
@@ -427,14 +428,14 @@ def _learning_table(source, where, table, module):
                     isinstance(r, (list, tuple)) and len(r) == 2 and
                     all(isinstance(x, int) and not isinstance(x, bool) for x in r)
                     for r in value):
-                raise MbaError(f"{source}: {where} ranges = {_show(value)} is not allowed; "
+                raise MbaError(f"{source}: {where} ranges = {show_value(value)} is not allowed; "
                                "allowed: a list of [low, high] integer pairs, one per decoder "
                                "input")
             out[key] = tuple((int(lo), int(hi)) for lo, hi in value)
             continue
         if key == "lfsr_seed":
             if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 0xFFFF:
-                raise MbaError(f"{source}: {where} lfsr_seed = {_show(value)} is not allowed; "
+                raise MbaError(f"{source}: {where} lfsr_seed = {show_value(value)} is not allowed; "
                                "allowed: an integer 1..65535")
             out[key] = value
             continue
@@ -443,7 +444,7 @@ def _learning_table(source, where, table, module):
         if kind == "int":
             ok = ok and isinstance(value, int)
             if ok and not -2 ** 63 <= value < 2 ** 63:
-                raise MbaError(f"{source}: {where} {key} = {_show(value)} is out of range; "
+                raise MbaError(f"{source}: {where} {key} = {show_value(value)} is out of range; "
                                "allowed: an integer in the key's range (see configs/default.toml)")
         else:
             ok = _finite(value)
@@ -452,7 +453,7 @@ def _learning_table(source, where, table, module):
                 ok = {"rate01": 0 < value <= 1, "unit": 0 <= value <= 1,
                       "positive": value > 0, "nonneg": value >= 0}.get(kind, True)
         if not ok:
-            raise MbaError(f"{source}: {where} {key} = {_show(value)} is not allowed; allowed: "
+            raise MbaError(f"{source}: {where} {key} = {show_value(value)} is not allowed; allowed: "
                            f"{_KIND_TEXT[kind]}")
         out[key] = value
     # the ARM constants through LearningParams' own checks (rates in (0, 1], ...)
@@ -470,13 +471,13 @@ def _check_ranges(where, ranges, dims):
     try:
         ranges = tuple((int(lo), int(hi)) for lo, hi in ranges)
     except (TypeError, ValueError):
-        raise MbaError(f"{where}: ranges = {_show(ranges)} is not allowed; allowed: [low, high] "
+        raise MbaError(f"{where}: ranges = {show_value(ranges)} is not allowed; allowed: [low, high] "
                        "integer pairs") from None
     if len(ranges) != dims:
         raise MbaError(f"{where}: ranges has {len(ranges)} pairs; allowed: {dims}, one per "
                        "decoder input")
     for lo, hi in ranges:
         if not -32768 <= lo < hi <= 32767:
-            raise MbaError(f"{where}: range [{_show(lo)}, {_show(hi)}] is not allowed; allowed: "
+            raise MbaError(f"{where}: range [{show_value(lo)}, {show_value(hi)}] is not allowed; allowed: "
                            "-32768 <= low < high <= 32767")
     return ranges
