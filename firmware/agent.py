@@ -237,9 +237,12 @@ class Agent:
                 t.reset_trial()
         elif s.learning_paused:
             # the bump step: learn what led here, then the backward model takes over
+            penalty = self.config.senses.bump_penalty
+            reward = -penalty if penalty else None
             for t in self.templates.values():
                 if t.in_trial:
-                    steps[t.name] = t.step(s, learn=learn, explore=explore, act=False)
+                    steps[t.name] = t.step(s, learn=learn, explore=explore, act=False,
+                                           reward=reward)
             self.begin_episode()
             self.paused = True
             return Decision(0.0, steps)

@@ -61,6 +61,10 @@ class Senses:
         Goal seeking's input alpha is clipped to +- this many degrees.
     u_zero : float
         u(0), the unit step at 0 in the reward rules (LEARNING-NOTES pitfall 5).
+    bump_penalty : float
+        The reward of a bump: every module in its trial learns the transition into a
+        bump with ``r = -bump_penalty`` in place of its own rule's reward (0: the
+        paper's rules alone, the bump teaches nothing of itself; docs/firmware.md).
     """
 
     rho1: float = 100.0
@@ -73,6 +77,7 @@ class Senses:
     eps_tolerance: float = 0.2
     alpha_clip: float = 90.0
     u_zero: float = 1.0
+    bump_penalty: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -220,7 +225,8 @@ class AgentConfig:
         return config_from_dict(self._dict(learning=learning), self.source)
 
     def with_senses(self, **keys):
-        return replace(self, senses=replace(self.senses, **keys))
+        """A copy with [senses] keys overridden (validated)."""
+        return replace(self, senses=replace(self.senses, **_senses(self.source, keys)))
 
     def with_seed(self, seed):
         _check_seed(self.source, seed)

@@ -289,7 +289,7 @@ class PrimitiveTemplate:
         return out
 
     # --------------------------------------------------------------------- one step
-    def step(self, s, *, learn=True, explore=True, act=True, weight=1.0):
+    def step(self, s, *, learn=True, explore=True, act=True, weight=1.0, reward=None):
         """One control step of this template on sensation ``s``.
 
         Parameters
@@ -303,6 +303,9 @@ class PrimitiveTemplate:
             trial (the backward model takes over).
         weight : float
             Share of the wheel command (recorded only).
+        reward : float, optional
+            The reward of the transition into ``s``, in place of the declaration's
+            rule (the bump penalty, :attr:`~firmware.config.Senses.bump_penalty`).
 
         Returns
         -------
@@ -319,7 +322,9 @@ class PrimitiveTemplate:
         p = critic.value(active)
         r = r_hat = None
         if self._last is not None:
-            if self.decl.judges == "outcome":
+            if reward is not None:
+                r = float(reward)
+            elif self.decl.judges == "outcome":
                 r = float(self.decl.reward(self._last, Moment(s, None), self.senses))
             else:
                 r = self._pending

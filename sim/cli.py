@@ -69,8 +69,16 @@ def one_line(text):
 def register(subparsers):
     """Add ``scenarios``, ``world``, ``run`` and ``train`` to the ``mba`` command."""
     p = subparsers.add_parser(
-        "scenarios", help="list the built-in scenarios",
-        description="List the built-in scenarios, one per line: name and description.")
+        "scenarios", help="list the built-in scenarios, or generate a map",
+        description="List the built-in scenarios, one per line: name and description. "
+                    "With --generate: draw map SEED of a family (sim/world/generate.py), "
+                    "keep it only if the reference policy drives it to the goal "
+                    "(sim/maps.py), and write it as a scenario file.")
+    p.add_argument("--generate", metavar="FAMILY", default=None,
+                   help="rooms, corridors or clutter")
+    p.add_argument("--seed", type=int, default=None, help="the map's seed (an integer >= 0)")
+    p.add_argument("--out", default=None, help="the scenario file to write (.toml)")
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.set_defaults(func=cmd_scenarios)
 
     p = subparsers.add_parser(
@@ -144,6 +152,91 @@ def register(subparsers):
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.set_defaults(func=cmd_train)
 
+    _evaluate_parser(subparsers)
+
+
+def _evaluate_parser(subparsers):
+    p = subparsers.add_parser(
+        "evaluate", help="the evaluation protocol: train and run a policy from many starts",
+        description="The evaluation protocol of docs/results.md (sim/evaluate.py): for each "
+                    "training seed, train the policy on the scenario, then run each "
+                    "evaluation start (jittered by up to 15 cm and 8 degrees, sensor noise "
+                    "2 cm and 2%% dropout unless the scenario has [sensors]) with "
+                    "exploration off, learning on and off. Writes runs.csv and summary.json "
+                    "in --out and prints the table rows.")
+    _scenario_option(p)
+    p.add_argument("--policy", default="arm",
+                   help="arm (default), untrained, grid:G (fixed grid, G regions per input) "
+                        "or reference")
+    p.add_argument("--episodes", required=True, type=int, metavar="N",
+                   help="training episodes per seed")
+    p.add_argument("--seeds", type=int, default=10, help="training seeds 0..S-1 (default 10)")
+    p.add_argument("--starts", type=int, default=10, help="starts per seed (default 10)")
+    p.add_argument("--config", default=None, metavar="FILE.toml",
+                   help="learning parameters (default: built in)")
+    p.add_argument("--out", required=True, metavar="DIR", help="directory for the results")
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
+    p.set_defaults(func=cmd_evaluate)
+
+
+#: ``runs.csv`` of ``mba evaluate``: its header row.
+EVAL_CSV = lines_kind("a runs table (runs.csv of mba evaluate)", lambda line: True,
+                      first=lambda line: line.startswith("policy,scenario,seed,start,"))
+#: ``summary.json`` of ``mba evaluate``.
+EVAL_SUMMARY = json_kind("an evaluation summary (summary.json of mba evaluate)",
+                         lambda d: isinstance(d, dict) and {"protocol", "learning_on",
+                                                            "learning_off"} <= d.keys())
+
+
+def cmd_evaluate(args):
+    """``mba evaluate``: :func:`sim.evaluate.evaluate_cell` over the seeds."""
+    import csv
+    import io
+
+    from firmware.config import load_config
+    from hdl.contract.fileio import atomic_write_text
+    from .evaluate import RECORD_FIELDS, Protocol, aggregate, evaluate_cell, policy_decoder
+    from .world.scenario import load_scenario
+
+    sc = load_scenario(args.scenario)
+    policy_decoder(args.policy)
+    if args.episodes < 0:
+        raise MbaError(f"--episodes {args.episodes} is out of range; allowed: >= 0")
+    protocol = Protocol(seeds=args.seeds, starts=args.starts)
+    config = None if args.config is None else load_config(args.config)
+    check_output_dir(args.out, {"runs.csv": EVAL_CSV, "summary.json": EVAL_SUMMARY},
+                     force=args.force, option="--out")
+    records = []
+    for seed in range(protocol.seeds):
+        recs, _ = evaluate_cell(args.policy, sc, seed, args.episodes, protocol,
+                                config=config)
+        records += recs
+        print(f"seed {seed}: reached {sum(r['reached'] for r in recs if r['learning'])}/"
+              f"{protocol.starts} learning on, "
+              f"{sum(r['reached'] for r in recs if not r['learning'])}/{protocol.starts} off",
+              file=sys.stderr)
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=RECORD_FIELDS, lineterminator="\n")
+    w.writeheader()
+    w.writerows({k: r[k] for k in RECORD_FIELDS} for r in records)
+    summary = {"scenario": sc.name, "policy": args.policy, "episodes": args.episodes,
+               "protocol": {"seeds": protocol.seeds, "starts": protocol.starts,
+                            "start_jitter": list(protocol.start_jitter),
+                            "noise_sigma": protocol.noise_sigma,
+                            "dropout": protocol.dropout, "explore": False}}
+    for learn in (True, False):
+        a = aggregate([r for r in records if r["learning"] == learn])
+        summary["learning_on" if learn else "learning_off"] = a
+        lo, hi = a["ci95"]
+        print(f"{sc.name} {args.policy} learning {'on ' if learn else 'off'}: "
+              f"{a['reached']}/{a['runs']} reached ({100 * lo:.0f}-{100 * hi:.0f}% at 95%), "
+              f"{a['bumps']:.2f} bumps/run, {a['bump_loops']} bump loops, "
+              f"{a['path_length_cm']:.0f} cm, clearance {a['min_clearance_cm']:.0f} cm")
+    out = Path(args.out)
+    atomic_write_text(out / "runs.csv", buf.getvalue())
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=1) + "\n")
+    return 0
+
 
 def _scenario_option(p):
     p.add_argument("--scenario", required=True, metavar="NAME|FILE",
@@ -160,10 +253,42 @@ def _world_options(p, what):
                    help="range-finder noise sigma in cm (default: the scenario's)")
 
 
+#: What ``mba scenarios --generate`` writes: a scenario file with its banner line.
+GENERATED_BANNER = "# Generated by mba scenarios --generate"
+GENERATED_SCENARIO = lines_kind("a generated scenario (mba scenarios --generate)",
+                                lambda line: True,
+                                first=lambda line: line.startswith(GENERATED_BANNER))
+
+
+def cmd_generate(args):
+    """``mba scenarios --generate FAMILY --seed S --out FILE.toml``."""
+    from hdl.contract.fileio import atomic_write_text
+    from .maps import FAMILIES, generate_feasible
+
+    if args.generate not in FAMILIES:
+        raise MbaError(f"--generate {args.generate!r}: unknown family; allowed: "
+                       f"{', '.join(FAMILIES)}")
+    if args.seed is None or args.seed < 0:
+        raise MbaError(f"--seed {args.seed}: --generate needs a map seed; allowed: an "
+                       "integer >= 0")
+    if args.out is None or not args.out.endswith(".toml"):
+        raise MbaError(f"--out {args.out!r}: --generate writes a scenario file; allowed: a "
+                       "file name ending in .toml")
+    check_overwrite(args.out, GENERATED_SCENARIO, force=args.force, option="--out")
+    sc, attempt = generate_feasible(args.generate, args.seed)
+    text = (f"{GENERATED_BANNER} {args.generate} --seed {args.seed}: draw {attempt}, checked "
+            "feasible by the reference policy\n" + sc.to_toml())
+    atomic_write_text(args.out, text)
+    print(f"{args.out}: {sc.description}")
+    return 0
+
+
 def cmd_scenarios(args):
-    """Print each built-in scenario: name and description."""
+    """Print each built-in scenario: name and description (or generate a map)."""
     from .world.scenario import builtin_names, load_scenario
 
+    if args.generate is not None or args.seed is not None or args.out is not None:
+        return cmd_generate(args)
     names = builtin_names()
     width = max(len(n) for n in names)
     for name in names:

@@ -54,13 +54,14 @@ def _summary(k, scenario, res):
 
 def train(scenario, episodes, *, seed=None, config=None, checkpoint=None, backend="model",
           modules=MBA, bump_mode=None, max_steps=None, start_jitter=DEFAULT_JITTER,
-          noise_sigma=None, root=None, explore=True, progress=False, keep_results=False,
-          out=None):
+          noise_sigma=None, dropout=None, root=None, explore=True, progress=False,
+          keep_results=False, out=None, decoder=None):
     """Train an agent for ``episodes`` episodes of ``scenario``.
 
     Parameters
     ----------
-    scenario : str, path or Scenario
+    scenario : str, path or Scenario, or a list of them
+        A list is a mix: episode k plays scenario number ``k mod len(list)``.
     episodes : int
     seed : int, optional
         Seeds the agent's exploration noise (a fresh agent) and the worlds; default
@@ -72,7 +73,7 @@ def train(scenario, episodes, *, seed=None, config=None, checkpoint=None, backen
     checkpoint : path or Checkpoint, optional
         Resume from it: decoder tables and registers, weights, noise generators.
     backend : {"model", "amaranth"}
-    bump_mode, max_steps, noise_sigma, start_jitter
+    bump_mode, max_steps, noise_sigma, dropout, start_jitter
         World options (default: the scenario's, and :data:`DEFAULT_JITTER`).
     root : str, optional
         The driving module (default: from the scenario's task).
@@ -81,6 +82,9 @@ def train(scenario, episodes, *, seed=None, config=None, checkpoint=None, backen
     out : path, optional
         Write the checkpoint here at the end (also after Ctrl-C, with the episodes
         finished so far).
+    decoder : str, optional
+        ``"grid:G"``: fixed-grid decoders in place of ARM (model backend, a baseline;
+        :func:`sim.cosim.backends.parse_decoder`). Recorded in the checkpoint's info.
 
     Returns
     -------
@@ -92,7 +96,11 @@ def train(scenario, episodes, *, seed=None, config=None, checkpoint=None, backen
 
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 0:
         raise MbaError(f"--episodes {episodes!r} is not allowed; allowed: an integer >= 0")
-    sc = load_scenario(scenario)
+    mix = list(scenario) if isinstance(scenario, (list, tuple)) else [scenario]
+    if not mix:
+        raise MbaError("train: no scenario given; allowed: one scenario or a list of them")
+    mix = [load_scenario(x) for x in mix]
+    sc = mix[0]
     ck = None
     if checkpoint is not None:
         ck = checkpoint if isinstance(checkpoint, Checkpoint) else load_checkpoint(checkpoint)
@@ -105,19 +113,26 @@ def train(scenario, episodes, *, seed=None, config=None, checkpoint=None, backen
         seed = int(ck.info.get("seed", config.seed)) if ck is not None else config.seed
     if ck is None:
         config = config.with_seed(seed)
-    agent = make_agent(backend, config, modules)
+    if ck is not None and decoder is None:
+        decoder = ck.info.get("decoder")
+    agent = make_agent(backend, config, modules, decoder=decoder)
     if ck is not None:
         restore(agent, ck)
         if config is not ck.config:
             agent.apply_fixed_registers()   # the new T_min, Pr_min, rates; T_ini, LFSR kept
-    root = root or TASK_ROOTS[sc.task]
-    if root not in agent.by_name:
-        raise MbaError(f"scenario {sc.name}: its task needs module {root!r}, which this agent "
-                       f"does not have")
-    sensors = SensorParams(noise_sigma=sc.noise_sigma if noise_sigma is None else noise_sigma,
-                           dropout=sc.dropout)
-    world = World(sc, seed=seed, bump_mode=bump_mode, max_steps=max_steps, sensors=sensors,
-                  start_jitter=start_jitter)
+    roots = [root or TASK_ROOTS[x.task] for x in mix]
+    for x, r in zip(mix, roots):
+        if r not in agent.by_name:
+            raise MbaError(f"scenario {x.name}: its task needs module {r!r}, which this agent "
+                           f"does not have")
+
+    def make_world(x):
+        sensors = SensorParams(noise_sigma=x.noise_sigma if noise_sigma is None else noise_sigma,
+                               dropout=x.dropout if dropout is None else dropout)
+        return World(x, seed=seed, bump_mode=bump_mode, max_steps=max_steps, sensors=sensors,
+                     start_jitter=start_jitter)
+
+    worlds = {}
     history = list(ck.info.get("history", [])) if ck is not None else []
     new, results = [], []
     bar = None
@@ -130,17 +145,23 @@ def train(scenario, episodes, *, seed=None, config=None, checkpoint=None, backen
     finished = 0
 
     def info():
-        return {"episodes": done_before + finished, "seed": seed,
-                "history": history + new, "backend": backend}
+        out = {"episodes": done_before + finished, "seed": seed,
+               "history": history + new, "backend": backend}
+        if decoder not in (None, "arm"):
+            out["decoder"] = decoder
+        return out
 
     try:
         for i in range(episodes):
             k = done_before + i
-            res = run_episode(agent, world, root=root, explore=explore,
+            m = k % len(mix)              # a mix of scenarios: episode k plays number k mod M
+            if m not in worlds:
+                worlds[m] = make_world(mix[m])
+            res = run_episode(agent, worlds[m], root=roots[m], explore=explore,
                               rng=np.random.default_rng([seed, k]))
             finished += 1
             steps += res.metrics.steps
-            new.append(_summary(k, sc.name, res))
+            new.append(_summary(k, mix[m].name, res))
             if keep_results:
                 results.append(res)
             recent = (recent + [res.metrics.reached_goal])[-20:]

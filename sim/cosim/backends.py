@@ -9,6 +9,10 @@ The cocotb backends run inside the simulator's process: the firmware goes there
 (:mod:`sim.cosim.closed_loop`, :mod:`sim.cosim.decode_job`), so :func:`open_bus` offers
 only the in-process ones. :func:`make_agent` is the firmware's agent with fresh decoders
 on one of them; :class:`CountingBus` counts the accesses of ``mba run``'s figures.
+
+Decoder variants (``decoder=``) of the model backend: ``"arm"`` (the ARM decoder, the
+default and the only one the RTL has) and ``"grid:G"``, the fixed partition of
+:class:`~hdl.contract.grid.FixedGridDecoder` with G regions per input (a baseline).
 """
 
 from firmware.agent import Agent, check_declarations
@@ -19,15 +23,42 @@ from hdl.contract.errors import MbaError
 from ..loop import agent_shapes
 
 __all__ = ["BACKENDS", "IN_PROCESS_BACKENDS", "open_bus", "open_buses", "make_agent",
-           "CountingBus"]
+           "CountingBus", "parse_decoder", "grid_config"]
 
 BACKENDS = ("model", "amaranth", "icarus", "verilator")
 #: Backends :func:`open_buses` can open in this process.
 IN_PROCESS_BACKENDS = ("model", "amaranth")
 
 
-def open_bus(name, params, *, learning=None, waves=None):
+def parse_decoder(spec):
+    """``"arm"`` -> None; ``"grid:G"`` -> G (regions per input). Anything else: one error."""
+    if spec in (None, "arm"):
+        return None
+    head, _, tail = str(spec).partition(":")
+    if head == "grid" and tail.isdigit() and int(tail) >= 1:
+        return int(tail)
+    raise MbaError(f"decoder {spec!r} is not allowed; allowed: arm, grid:G (G regions per "
+                   "input, an integer >= 1)")
+
+
+def grid_config(config, cells, modules=MBA):
+    """``config`` with every module's decoder just large enough for a grid of ``cells``
+    regions per input (the neurons a fixed grid needs; the weights follow)."""
+    from hdl.contract.grid import grid_cells
+    for d in modules:
+        config = config.with_module(d.name, neurons=max(2, grid_cells(cells, d.dims)))
+    return config
+
+
+def open_bus(name, params, *, learning=None, waves=None, decoder=None):
     """A fresh decoder of shape ``params`` on backend ``name``, as a register bus."""
+    cells = parse_decoder(decoder)
+    if cells is not None:
+        if name != "model":
+            raise MbaError(f"decoder {decoder!r} exists on the model backend only, not on "
+                           f"{name!r}")
+        from hdl.contract.grid import FixedGridDecoder
+        return FixedGridDecoder(params, cells=cells, learning=learning)
     if name == "model":
         from hdl.contract.model import ArmDecoderModel
         return ArmDecoderModel(params, learning=learning)
@@ -39,7 +70,7 @@ def open_bus(name, params, *, learning=None, waves=None):
     raise MbaError(f"unknown backend {name!r}: choose one of {', '.join(BACKENDS)}")
 
 
-def open_buses(backend, shapes, *, waves=None):
+def open_buses(backend, shapes, *, waves=None, decoder=None):
     """One fresh decoder per shape on an in-process backend (``model`` or ``amaranth``)."""
     if backend not in IN_PROCESS_BACKENDS:
         raise MbaError(f"backend {backend!r} cannot run the closed loop in this process; "
@@ -47,16 +78,23 @@ def open_buses(backend, shapes, *, waves=None):
     buses = []
     for k, shape in enumerate(shapes):
         vcd = None if waves is None else f"{waves}.{k}.vcd"
-        buses.append(open_bus(backend, shape, waves=vcd))
+        buses.append(open_bus(backend, shape, waves=vcd, decoder=decoder))
     return buses
 
 
-def make_agent(backend="model", config=None, modules=MBA, *, waves=None):
-    """An :class:`~firmware.agent.Agent` with fresh decoders on ``backend``."""
+def make_agent(backend="model", config=None, modules=MBA, *, waves=None, decoder=None):
+    """An :class:`~firmware.agent.Agent` with fresh decoders on ``backend``.
+
+    ``decoder="grid:G"`` (model backend): fixed-grid decoders, each module's sized by
+    :func:`grid_config`."""
     config = config if config is not None else AgentConfig()
     modules = tuple(modules)
     check_declarations(modules)
-    return Agent(open_buses(backend, agent_shapes(config, modules), waves=waves), config, modules)
+    cells = parse_decoder(decoder)
+    if cells is not None:
+        config = grid_config(config, cells, modules)
+    return Agent(open_buses(backend, agent_shapes(config, modules), waves=waves,
+                            decoder=decoder), config, modules)
 
 
 class CountingBus:

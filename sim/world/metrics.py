@@ -10,7 +10,15 @@ import numpy as np
 from .geometry import points_segments_distance
 from .robot import footprint_local
 
-__all__ = ["RunMetrics", "run_metrics", "min_clearance"]
+__all__ = ["RunMetrics", "run_metrics", "min_clearance", "bump_loops", "LOOP_BUMPS",
+           "LOOP_STEPS", "LOOP_RADIUS"]
+
+#: A bump loop: at least LOOP_BUMPS consecutive bumps within LOOP_STEPS control cycles,
+#: all inside one circle of LOOP_RADIUS cm round their mean position (a "100 cm circle":
+#: its diameter is 100 cm).
+LOOP_BUMPS = 3
+LOOP_STEPS = 100
+LOOP_RADIUS = 50.0
 
 
 @dataclass(frozen=True)
@@ -42,6 +50,9 @@ class RunMetrics:
         the run (cm); 0 if they touched.
     final_goal_distance : float
         Rear-axle midpoint to the goal at the end (cm).
+    bump_loops : int
+        Bump loops (:func:`bump_loops`): the car backing up and driving into the same
+        place again and again.
     """
 
     scenario: str
@@ -56,6 +67,7 @@ class RunMetrics:
     path_length: float
     min_clearance: float
     final_goal_distance: float
+    bump_loops: int = 0
 
     def as_dict(self):
         """Plain dict, for JSON."""
@@ -67,7 +79,39 @@ class RunMetrics:
                 f"bumps={self.bumps} rewinds={self.rewinds} "
                 f"backward_steps={self.backward_steps} collisions={self.collisions} "
                 f"path_length={self.path_length:.0f}cm min_clearance={self.min_clearance:.1f}cm "
-                f"final_goal_distance={self.final_goal_distance:.0f}cm")
+                f"final_goal_distance={self.final_goal_distance:.0f}cm "
+                f"bump_loops={self.bump_loops}")
+
+
+def bump_loops(bumps, *, count=LOOP_BUMPS, steps=LOOP_STEPS, radius=LOOP_RADIUS):
+    """How many bump loops a run's bumps hold.
+
+    A loop is a maximal run of consecutive bumps in which every ``count`` consecutive
+    ones happen within ``steps`` control cycles and lie within ``radius`` cm of their
+    mean position; each such run counts once, however long it lasts.
+
+    Parameters
+    ----------
+    bumps : sequence of (step, x, y)
+        In order (:attr:`sim.world.world.World.bump_log`).
+
+    Returns
+    -------
+    int
+    """
+    loops = 0
+    inside = False
+    for k in range(len(bumps) - count + 1):
+        group = bumps[k:k + count]
+        xs = [b[1] for b in group]
+        ys = [b[2] for b in group]
+        mx, my = sum(xs) / count, sum(ys) / count
+        tight = group[-1][0] - group[0][0] <= steps and all(
+            math.hypot(x - mx, y - my) <= radius for x, y in zip(xs, ys))
+        if tight and not inside:
+            loops += 1
+        inside = tight
+    return loops
 
 
 def min_clearance(poses, edges, params, contacts=None, chunk=2048):
@@ -150,4 +194,5 @@ def run_metrics(world):
         path_length=float(c["path_length"]),
         min_clearance=float(clearance),
         final_goal_distance=float(info.goal_distance),
+        bump_loops=bump_loops(world.bump_log),
     )

@@ -159,6 +159,9 @@ class Scenario:
         Range-finder noise (cm).
     dropout : float
         Range-finder dropout probability.
+    sensors_given : bool
+        Whether the scenario has a ``[sensors]`` table: then the evaluation protocol
+        (:mod:`sim.evaluate`) keeps its noise and dropout, else it applies its own.
     source : str
         Where it came from (file path or ``builtin:NAME``), for messages.
     """
@@ -178,6 +181,7 @@ class Scenario:
     bump_mode: str = "backward"
     noise_sigma: float = 0.0
     dropout: float = 0.0
+    sensors_given: bool = False
     source: str = field(default="<dict>", compare=False)
 
     def obstacle_polygons(self):
@@ -198,6 +202,8 @@ class Scenario:
 
     def with_changes(self, **changes):
         """A copy with some fields replaced, validated again."""
+        if "noise_sigma" in changes or "dropout" in changes:
+            changes.setdefault("sensors_given", True)
         new = replace(self, **changes)
         return scenario_from_dict(new.to_dict(), source=self.source)
 
@@ -215,8 +221,9 @@ class Scenario:
             "robot": {"start": list(self.start), "heading": self.heading, "phi": self.phi},
             "goal": {"position": list(self.goal), "radius": self.goal_radius},
             "run": {"task": self.task, "max_steps": self.max_steps, "bump_mode": self.bump_mode},
-            "sensors": {"noise_sigma": self.noise_sigma, "dropout": self.dropout},
         }
+        if self.sensors_given:
+            d["sensors"] = {"noise_sigma": self.noise_sigma, "dropout": self.dropout}
         return d
 
     def to_toml(self):
@@ -345,7 +352,7 @@ def scenario_from_dict(data, source="<dict>"):
 def make_scenario(*, name="custom", description="", size=(1200.0, 1200.0), walls=(),
                   boxes=(), start=(100.0, 100.0), heading=0.0, phi=0.0, goal=None,
                   goal_radius=40.0, task="safety_ensurance", max_steps=3000,
-                  bump_mode="backward", noise_sigma=0.0, dropout=0.0, source="<code>"):
+                  bump_mode="backward", noise_sigma=None, dropout=None, source="<code>"):
     """Build and validate a scenario in code (same rules as a file).
 
     Parameters
@@ -356,6 +363,8 @@ def make_scenario(*, name="custom", description="", size=(1200.0, 1200.0), walls
         ``{"center": (x, y), "size": (w, h), "angle": deg}`` dicts or :class:`Box`.
     goal : (float, float), optional
         Default: 50 cm inside the top-right corner.
+    noise_sigma, dropout : float, optional
+        Given (either): the scenario has a ``[sensors]`` table (the other 0).
     Other parameters
         As the attributes of :class:`Scenario` (cm, degrees).
 
@@ -384,8 +393,9 @@ def make_scenario(*, name="custom", description="", size=(1200.0, 1200.0), walls
         "robot": {"start": list(start), "heading": heading, "phi": phi},
         "goal": {"position": list(goal), "radius": goal_radius},
         "run": {"task": task, "max_steps": max_steps, "bump_mode": bump_mode},
-        "sensors": {"noise_sigma": noise_sigma, "dropout": dropout},
     }
+    if noise_sigma is not None or dropout is not None:
+        data["sensors"] = {"noise_sigma": noise_sigma or 0.0, "dropout": dropout or 0.0}
     return scenario_from_dict(data, source=source)
 
 
@@ -573,7 +583,7 @@ class _Validator:
         sc = Scenario(name=name, description=description, size=size, walls=walls, boxes=boxes,
                       start=start, heading=heading, phi=phi, goal=goal, goal_radius=radius,
                       task=task, max_steps=max_steps, bump_mode=bump_mode, noise_sigma=noise,
-                      dropout=dropout, source=self.source)
+                      dropout=dropout, sensors_given="sensors" in data, source=self.source)
         self.geometry(sc, params)
         return sc
 

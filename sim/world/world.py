@@ -173,7 +173,12 @@ class World:
     rewind_steps : int
         How far back a rewind goes (control cycles).
     backup_clear : float
-        The backward model ends when all of B..D read more than this (cm).
+        The backward model ends when every URF of ``backup_urfs`` reads more than
+        this (cm).
+    backup_urfs : str
+        The URFs of that exit test: the paper's "all front URFs" (Sec. VI), read as
+        the three that detect a bump, B..D (A..E: the five front ones of Sec. IV-B;
+        docs/world.md measures both).
     contact_bumps : bool
         Whether a pymunk contact while driving forward counts as a bump.
 
@@ -200,9 +205,9 @@ class World:
 
     def __init__(self, scenario, *, seed=None, rng=None, bump_mode=None,
                  robot: RobotParams | None = None, sensors: SensorParams | None = None,
-                 max_steps=None, start_jitter=(0.0, 0.0), min_backup_steps=5,
+                 max_steps=None, start_jitter=(0.0, 0.0), min_backup_steps=10,
                  max_backup_steps=60, rewind_steps=100, backup_clear=100.0,
-                 contact_bumps=True):
+                 backup_urfs="BCD", contact_bumps=True):
         sc = load_scenario(scenario)
         self.scenario: Scenario = sc
         self.params = robot if robot is not None else RobotParams()
@@ -220,6 +225,10 @@ class World:
         self.max_backup_steps = int(max_backup_steps)
         self.rewind_steps = int(rewind_steps)
         self.backup_clear = float(backup_clear)
+        if not backup_urfs or any(u not in URF_NAMES for u in backup_urfs):
+            raise WorldError(f"backup_urfs {backup_urfs!r} is not allowed; allowed: letters of "
+                             f"{''.join(URF_NAMES)}")
+        self._backup_idx = [URF_NAMES.index(u) for u in backup_urfs]
         self.contact_bumps = bool(contact_bumps)
         self.rng = rng if rng is not None else np.random.default_rng(seed)
 
@@ -378,6 +387,7 @@ class World:
         self._backing = False
         self._backup_count = 0
         self._bumps = 0
+        self._bump_log = []
         self._rewinds = 0
         self._backward_steps = 0
         self._backward_episodes = 0
@@ -474,6 +484,8 @@ class World:
             bumped, kind = self._back_up(readings)
         else:
             bumped, kind = self._detect_bump(readings, touched)
+            if bumped and self._bumps > len(self._bump_log):
+                self._bump_log.append((self._steps, float(x), float(yy)))
         self._record(x, yy, psi, kind, touched)
         rewound = bumped and self.bump_mode == "rewind"
         if rewound:
@@ -533,7 +545,8 @@ class World:
         n = self._backup_count
         if (readings[REAR_URF] < self.sensor_params.r_min or self._touch_rear
                 or n >= self.max_backup_steps
-                or (n >= self.min_backup_steps and self._front(readings) > self.backup_clear)):
+                or (n >= self.min_backup_steps
+                    and min(readings[k] for k in self._backup_idx) > self.backup_clear)):
             self._backing = False
         return False, KIND_REVERSE
 
@@ -644,6 +657,12 @@ class World:
                 "backward_episodes": self._backward_episodes,
                 "backward_steps": self._backward_steps, "collisions": self._contacts,
                 "path_length": self._path_length}
+
+    @property
+    def bump_log(self):
+        """Every counted bump as ``(step, x, y)``: control cycle and rear-axle
+        midpoint (cm), in order."""
+        return list(self._bump_log)
 
     @property
     def trajectory(self):

@@ -18,6 +18,7 @@ writes nothing) with the example counts of ``EXAMPLES``.
 """
 
 import copy
+import struct
 import io
 import json
 import zipfile
@@ -439,7 +440,13 @@ def test_checkpoint_edge_cases(tmp_path):
         with pytest.raises(MbaError, match=words):
             load_checkpoint(f)
     raw = bytearray(_npz(CK_ARRAYS, compressed=True))
-    raw[len(raw) // 2] ^= 0xFF
+    # flip a byte inside the compressed data of the largest member (not in a header)
+    with zipfile.ZipFile(io.BytesIO(bytes(raw))) as z:
+        info = max(z.infolist(), key=lambda i: i.compress_size)
+    name_len, extra_len = struct.unpack("<HH", raw[info.header_offset + 26:
+                                                   info.header_offset + 30])
+    data_at = info.header_offset + 30 + name_len + extra_len
+    raw[data_at + info.compress_size // 2] ^= 0xFF
     f.write_bytes(bytes(raw))
     with pytest.raises(MbaError, match="corrupt"):
         load_checkpoint(f)

@@ -20,14 +20,29 @@ def run(name, seed, bump_mode):
                          start_jitter=(15.0, 8.0)).metrics()
 
 
-@pytest.mark.parametrize("bump_mode", ["backward", "rewind"])
-@pytest.mark.parametrize("name", BUILTIN_SCENARIOS)
+CASES = [(name, mode) for name in BUILTIN_SCENARIOS for mode in ("backward", "rewind")
+         # (c)'s obstacle stands across the path: the oracle meets it too late (cruise's
+         # rho1 = 100 cm) and bumps once; rewound 100 cycles, a policy that does not learn
+         # drives the same way into the same bump (the paper's simulator rewound a
+         # learning agent)
+         if (name, mode) != ("simple_workspace", "rewind")]
+
+
+@pytest.mark.parametrize("name, bump_mode", CASES)
 def test_reference_policy_solves_each_builtin(name, bump_mode):
     results = [run(name, seed, bump_mode) for seed in SEEDS]
     reached = sum(m.reached_goal for m in results)
     assert reached >= 9, [m.summary() for m in results if not m.reached_goal]
     # and without a pile of bumps: the geometry does not force bump loops
     assert sum(m.bumps for m in results) <= 2 * len(results)
+    if bump_mode == "backward":
+        assert sum(m.bump_loops for m in results) == 0
+
+
+def test_reference_policy_replays_its_bump_when_rewound():
+    """Why (c) with rewind is left out above: the same bump again and again."""
+    m = run("simple_workspace", 0, "rewind")
+    assert m.bumps > 10 and m.bump_loops >= 1
 
 
 def test_reference_policy_follows_the_task():

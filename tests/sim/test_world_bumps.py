@@ -115,7 +115,7 @@ def test_backward_model_reverses_at_least_the_minimum():
     while world.observe().learning_paused:
         world.step(0.0)
         n += 1
-    assert n == world.min_backup_steps == 5
+    assert n == world.min_backup_steps == 10
 
 
 def test_backward_model_stops_when_g_sees_a_wall_behind():

@@ -57,7 +57,10 @@ def test_optional_keys():
 
 
 def test_builtins_are_the_papers_four_experiments():
-    assert builtin_names() == list(BUILTIN_SCENARIOS)
+    names = builtin_names()
+    assert names[:4] == list(BUILTIN_SCENARIOS)
+    # the scenarios before session 5 stay, under other names, after the four
+    assert set(names[4:]) == {"corridor_side_boxes", "simple_workspace_offset"}
     a, b, c, d = (load_scenario(n) for n in BUILTIN_SCENARIOS)
     assert (a.task, a.start, a.goal) == ("goal_seeking", (700.0, 100.0), (300.0, 600.0))
     assert not a.walls and not a.boxes

@@ -1,0 +1,64 @@
+"""The backward model's exit test against bump loops: the reference policy on unseen
+generated maps, for several settings of the world's backward model.
+
+    python bench/backward_model.py [--maps 20] [--starts 3]
+
+For each setting (World keyword arguments) and family (rooms, corridors): the oracle of
+:mod:`sim.reference` from ``--starts`` protocol starts (:mod:`sim.evaluate`, seed 0) on
+each of ``--maps`` generated maps (seeds 1000..): success, runs without a bump loop,
+bumps per run. docs/world.md records the figures.
+"""
+
+import argparse
+import sys
+
+from sim.evaluate import Protocol, aggregate
+from sim.maps import generate_feasible
+from sim.reference import ReferencePolicy
+from sim.world.world import World
+
+SETTINGS = {
+    "session 4 (min 5 steps, exit on B..D)": dict(min_backup_steps=5),
+    "min 5 steps, exit on A..E": dict(min_backup_steps=5, backup_urfs="ABCDE"),
+    "min 10 steps, exit on B..D (now)": dict(),
+    "min 10 steps, exit on A..E": dict(backup_urfs="ABCDE"),
+    "min 10 steps, exit at 150 cm": dict(backup_clear=150.0),
+}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--maps", type=int, default=20)
+    ap.add_argument("--starts", type=int, default=3)
+    args = ap.parse_args()
+    protocol = Protocol(starts=args.starts)
+    maps = {f: [generate_feasible(f, 1000 + s)[0] for s in range(args.maps)]
+            for f in ("rooms", "corridors")}
+    print("| backward model | rooms: reached, loop-free, bumps | corridors: the same |")
+    print("|---|---|---|")
+    for name, kw in SETTINGS.items():
+        cells = []
+        for fam, ms in maps.items():
+            recs = []
+            for m in ms:
+                world = World(m, sensors=protocol.sensors(m), start_jitter=protocol.start_jitter,
+                              **kw)
+                policy = ReferencePolicy(m.task)
+                for j in range(args.starts):
+                    info = world.reset(rng=protocol.start_rng(0, j))
+                    while not info.done:
+                        info = world.step(policy(info))
+                    mt = world.metrics()
+                    recs.append({"reached": mt.reached_goal, "bumps": mt.bumps,
+                                 "bump_loops": mt.bump_loops, "steps": mt.steps,
+                                 "path_length_cm": mt.path_length,
+                                 "min_clearance_cm": mt.min_clearance, "neurons": 0})
+            a = aggregate(recs)
+            cells.append(f"{a['reached']}/{a['runs']}, {100 * a['loop_free']:.0f}%, "
+                         f"{a['bumps']:.1f}")
+        print(f"| {name} | " + " | ".join(cells) + " |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

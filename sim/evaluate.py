@@ -1,0 +1,312 @@
+"""The evaluation protocol: how every figure of ``docs/results.md`` is measured.
+
+One protocol for the paper's experiments, the baselines, the generalisation maps and
+the sweeps (:class:`Protocol`):
+
+- ``seeds`` training seeds (10): for each, a fresh agent trained on the scenario (or a
+  mix of maps) with that seed (:func:`sim.train.train`: start jitter, the protocol's
+  sensor noise, exploration on);
+- ``starts`` evaluation starts per trained agent (10): the scenario's start jittered
+  by up to 15 cm in x and y and 8 degrees, the eight URFs with Gaussian noise of 2 cm
+  and 2% dropout (a scenario with its own ``[sensors]`` table keeps it), drawn from
+  ``default_rng([EVAL_STREAM, seed, start])``, never a training world's stream;
+- exploration **off** (only the tie-breaking noise), and each start run twice from the
+  same trained state: learning on (the paper's robot kept learning) and learning off
+  (the frozen policy). Every start begins from the trained state, so the 10 starts of
+  a seed are independent.
+
+Policies (:data:`POLICIES`): ``arm`` (the agent, trained), ``untrained`` (the same
+agent before any training), ``grid:G`` (the same critic-actor with the fixed-grid
+decoder of :mod:`hdl.contract.grid`, trained the same way; model backend) and
+``reference`` (the hand-written oracle of :mod:`sim.reference`, the ceiling; it has no
+training and no learning, its runs are listed under learning on and off alike).
+
+A run's record (:func:`run_record`) holds its reach, steps, bumps, path length,
+clearance and bump loops (:func:`sim.world.metrics.bump_loops`); :func:`aggregate`
+turns records into the table's row: success with its 95% Wilson interval, means, and
+the runs without a bump loop.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from firmware.checkpoint import checkpoint_of, restore
+from hdl.contract.errors import MbaError
+from .cosim.backends import make_agent, parse_decoder
+from .loop import TASK_ROOTS, run_episode
+from .reference import ReferencePolicy
+from .train import DEFAULT_JITTER, train
+from .world.scenario import load_scenario
+from .world.sensors import SensorParams
+from .world.world import World
+
+__all__ = ["Protocol", "POLICIES", "EVAL_STREAM", "policy_decoder", "train_policy",
+           "evaluate_agent", "evaluate_reference", "evaluate_cell", "evaluate_maps",
+           "learning_curve",
+           "run_record", "aggregate", "wilson_interval", "RECORD_FIELDS"]
+
+#: First word of every evaluation world's seed sequence ("EVAL"): no training world
+#: (seeded ``[seed, episode]``) draws the same numbers.
+EVAL_STREAM = 0x4556414C
+#: The policy names a protocol run accepts (``grid:G`` for any G >= 1).
+POLICIES = ("arm", "untrained", "grid:G", "reference")
+#: The columns of a run record, in table order.
+RECORD_FIELDS = ("policy", "scenario", "seed", "start", "learning", "reached", "steps",
+                 "bumps", "bump_loops", "path_length_cm", "min_clearance_cm",
+                 "final_goal_distance_cm", "neurons")
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """The evaluation protocol's constants (module docstring).
+
+    Attributes
+    ----------
+    seeds : int
+        Training seeds 0 .. seeds-1.
+    starts : int
+        Evaluation starts per trained agent.
+    start_jitter : (float, float)
+        Start perturbation: up to this many cm in x and y, and degrees of heading.
+    noise_sigma : float
+        Range-finder noise (cm) unless the scenario has a ``[sensors]`` table.
+    dropout : float
+        Probability that a reading is lost, likewise.
+    """
+
+    seeds: int = 10
+    starts: int = 10
+    start_jitter: tuple = DEFAULT_JITTER
+    noise_sigma: float = 2.0
+    dropout: float = 0.02
+
+    def __post_init__(self):
+        for name in ("seeds", "starts"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise MbaError(f"protocol {name} = {v!r} is not allowed; allowed: an integer >= 1")
+        if not (self.noise_sigma >= 0 and 0 <= self.dropout < 1):
+            raise MbaError(f"protocol noise_sigma = {self.noise_sigma!r}, dropout = "
+                           f"{self.dropout!r}: allowed noise_sigma >= 0, 0 <= dropout < 1")
+
+    def sensors(self, scenario):
+        """The range finders of a run in ``scenario``: its own ``[sensors]``, else ours."""
+        sc = load_scenario(scenario)
+        if sc.sensors_given:
+            return SensorParams(noise_sigma=sc.noise_sigma, dropout=sc.dropout)
+        return SensorParams(noise_sigma=self.noise_sigma, dropout=self.dropout)
+
+    def world(self, scenario):
+        """A world of ``scenario`` under the protocol (jitter, sensors)."""
+        sc = load_scenario(scenario)
+        return World(sc, sensors=self.sensors(sc), start_jitter=self.start_jitter)
+
+    @staticmethod
+    def start_rng(seed, start):
+        """The generator of evaluation start ``start`` of training seed ``seed``."""
+        return np.random.default_rng([EVAL_STREAM, seed, start])
+
+    def scaled(self, **changes):
+        return replace(self, **changes)
+
+
+def policy_decoder(policy):
+    """The decoder a policy runs on (``None`` = ARM), checking the name."""
+    if policy in ("arm", "untrained", "reference"):
+        return None
+    if str(policy).startswith("grid:"):
+        parse_decoder(policy)
+        return policy
+    raise MbaError(f"policy {policy!r} is not allowed; allowed: arm, untrained, grid:G, "
+                   "reference")
+
+
+def train_policy(policy, scenario, seed, episodes, protocol=Protocol(), config=None):
+    """Train ``policy``'s agent with ``seed``; returns ``(checkpoint, seconds)``.
+
+    ``untrained`` gets a fresh agent (0 episodes); ``scenario`` may be a list (a mix)."""
+    decoder = policy_decoder(policy)
+    if policy == "reference":
+        raise MbaError("the reference policy is not trained")
+    n = 0 if policy == "untrained" else episodes
+    first = scenario[0] if isinstance(scenario, (list, tuple)) else scenario
+    sens = protocol.sensors(first)
+    t0 = time.perf_counter()
+    res = train(scenario, n, seed=seed, config=config, decoder=decoder,
+                start_jitter=protocol.start_jitter, noise_sigma=sens.noise_sigma,
+                dropout=sens.dropout)
+    info = dict(res.info)
+    if decoder is not None:
+        info["decoder"] = decoder
+    return checkpoint_of(res.agent, info), time.perf_counter() - t0
+
+
+def run_record(policy, scenario, seed, start, learning, metrics, neurons=0):
+    """One run's row (:data:`RECORD_FIELDS`)."""
+    m = metrics
+    return {"policy": policy, "scenario": scenario, "seed": int(seed), "start": int(start),
+            "learning": bool(learning), "reached": bool(m.reached_goal), "steps": int(m.steps),
+            "bumps": int(m.bumps), "bump_loops": int(m.bump_loops),
+            "path_length_cm": round(float(m.path_length), 1),
+            "min_clearance_cm": round(float(m.min_clearance), 1),
+            "final_goal_distance_cm": round(float(m.final_goal_distance), 1),
+            "neurons": int(neurons)}
+
+
+def evaluate_agent(checkpoint, scenario, seed, protocol=Protocol(), *, learn=True,
+                   policy="arm", starts=None):
+    """The protocol's starts of one trained agent; returns their records.
+
+    Each start restores ``checkpoint`` into a fresh agent (on the decoder the
+    checkpoint's info names), then runs one episode with exploration off."""
+    sc = load_scenario(scenario)
+    decoder = checkpoint.info.get("decoder")
+    world = protocol.world(sc)
+    root = TASK_ROOTS[sc.task]
+    out = []
+    for j in range(protocol.starts if starts is None else starts):
+        agent = make_agent("model", checkpoint.config, decoder=decoder)
+        restore(agent, checkpoint)
+        res = run_episode(agent, world, root=root, learn=learn, explore=False,
+                          rng=protocol.start_rng(seed, j))
+        out.append(run_record(policy, sc.name, seed, j, learn, res.metrics,
+                              sum(res.neurons.values())))
+    return out
+
+
+def evaluate_reference(scenario, seed, protocol=Protocol(), starts=None):
+    """The reference policy from the starts of training seed ``seed`` (the same worlds
+    as the agents'); one record per start for learning on and one for off."""
+    sc = load_scenario(scenario)
+    world = protocol.world(sc)
+    policy = ReferencePolicy(sc.task)
+    out = []
+    for j in range(protocol.starts if starts is None else starts):
+        info = world.reset(rng=protocol.start_rng(seed, j))
+        while not info.done:
+            info = world.step(policy(info))
+        m = world.metrics()
+        for learn in (True, False):
+            out.append(run_record("reference", sc.name, seed, j, learn, m))
+    return out
+
+
+def evaluate_cell(policy, scenario, seed, episodes, protocol=Protocol(), *, train_on=None,
+                  config=None):
+    """Everything the protocol does for one (policy, scenario, seed): train (on
+    ``train_on``, default the scenario itself), then every start with learning on and
+    off. Returns ``(records, train_seconds)``."""
+    if policy == "reference":
+        return evaluate_reference(scenario, seed, protocol), 0.0
+    ck, secs = train_policy(policy, train_on if train_on is not None else scenario, seed,
+                            episodes, protocol, config)
+    recs = []
+    for learn in (True, False):
+        recs += evaluate_agent(ck, scenario, seed, protocol, learn=learn, policy=policy)
+    return recs, secs
+
+
+def evaluate_maps(policy, train_maps, test_maps, seed, episodes, protocol=Protocol(), *,
+                  config=None, starts=1):
+    """Generalisation: train ``policy`` with ``seed`` on the mix ``train_maps`` (episode
+    k plays map k mod M), then ``starts`` protocol starts on each of ``test_maps``
+    (maps it has never seen), learning on and off. The reference policy is not
+    trained. Returns ``(records, train_seconds)``."""
+    recs = []
+    if policy == "reference":
+        for m in test_maps:
+            recs += evaluate_reference(m, seed, protocol, starts=starts)
+        return recs, 0.0
+    ck, secs = train_policy(policy, list(train_maps), seed, episodes, protocol, config)
+    for learn in (True, False):
+        for m in test_maps:
+            recs += evaluate_agent(ck, m, seed, protocol, learn=learn, policy=policy,
+                                   starts=starts)
+    return recs, secs
+
+
+def learning_curve(policy, scenario, seed, points, protocol=Protocol(), *, starts=5,
+                   config=None):
+    """Success and bumps of the frozen policy (learning off, exploration off) after
+    each number of training episodes in ``points`` (increasing), ``starts`` protocol
+    starts each. Training goes on from one point to the next (:func:`sim.train.train`
+    from the checkpoint gives the same agent as one longer training).
+
+    Returns
+    -------
+    list of dict
+        ``{"episodes", "success", "bumps", "steps"}`` per point.
+    """
+    decoder = policy_decoder(policy)
+    sens = protocol.sensors(scenario)
+    ck = None
+    done = 0
+    out = []
+    for n in points:
+        if n < done:
+            raise MbaError(f"learning curve points must increase; got {list(points)}")
+        res = train(scenario, n - done, seed=seed, config=config, checkpoint=ck,
+                    decoder=decoder, start_jitter=protocol.start_jitter,
+                    noise_sigma=sens.noise_sigma, dropout=sens.dropout)
+        info = dict(res.info)
+        if decoder is not None:
+            info["decoder"] = decoder
+        ck = checkpoint_of(res.agent, info)
+        done = n
+        recs = evaluate_agent(ck, scenario, seed, protocol, learn=False, policy=policy,
+                              starts=starts)
+        out.append({"episodes": n,
+                    "success": sum(r["reached"] for r in recs) / len(recs),
+                    "bumps": statistics.mean(r["bumps"] for r in recs),
+                    "steps": statistics.mean(r["steps"] for r in recs)})
+    return out
+
+
+def wilson_interval(successes, n, z=1.959964):
+    """The 95% Wilson score interval of a success rate, ``(low, high)``."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    d = 1 + z * z / n
+    c = (p + z * z / (2 * n)) / d
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
+    lo = 0.0 if successes == 0 else max(0.0, c - h)
+    hi = 1.0 if successes == n else min(1.0, c + h)
+    return (lo, hi)
+
+
+def aggregate(records):
+    """One table row of a list of run records.
+
+    Returns
+    -------
+    dict
+        ``runs``, ``reached``, ``success``, ``ci95`` (Wilson), means of ``bumps``,
+        ``steps``, ``path_length_cm``, ``min_clearance_cm`` over all runs,
+        ``steps_reached`` (mean steps of the runs that reached), ``bump_loops``
+        (total), ``loop_free`` (share of runs without a bump loop), ``neurons``.
+    """
+    n = len(records)
+    if n == 0:
+        raise MbaError("aggregate: no runs")
+    k = sum(r["reached"] for r in records)
+    ok = [r["steps"] for r in records if r["reached"]]
+
+    def mean(key):
+        return statistics.mean(r[key] for r in records)
+
+    lo, hi = wilson_interval(k, n)
+    return {"runs": n, "reached": k, "success": k / n, "ci95": (lo, hi),
+            "bumps": mean("bumps"), "steps": mean("steps"),
+            "steps_reached": statistics.mean(ok) if ok else None,
+            "path_length_cm": mean("path_length_cm"),
+            "min_clearance_cm": mean("min_clearance_cm"),
+            "bump_loops": sum(r["bump_loops"] for r in records),
+            "loop_free": sum(r["bump_loops"] == 0 for r in records) / n,
+            "neurons": mean("neurons")}
