@@ -74,6 +74,11 @@ CASES = [
     ("decode --waves", ["decode", "--backend", "amaranth", "--neurons", "4", "--input", "{in}",
                         "--out", "{t}/o.csv", "--waves", "{t}/w.vcd"], ["w.vcd"]),
     ("demo --out", ["demo", "--rows", "12", "--out", "{t}/demo"], DEMO_FILES),
+    ("evaluate --out", ["evaluate", "--scenario", "open_place", "--episodes", "0", "--seeds",
+                        "1", "--starts", "1", "--out", "{t}/ev"],
+     ["ev/runs.csv", "ev/summary.json"]),
+    ("scenarios --generate --out", ["scenarios", "--generate", "corridors", "--seed", "0",
+                                    "--out", "{t}/map.toml"], ["map.toml"]),
 ]
 IDS = [c[0] for c in CASES]
 
