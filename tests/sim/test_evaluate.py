@@ -63,11 +63,15 @@ def test_protocol_sensors_unless_the_scenario_has_its_own():
 def test_evaluation_starts_are_jittered_and_not_the_training_worlds():
     p = Protocol()
     world = p.world("open_place")
-    poses = {tuple(round(v, 6) for v in world.reset(rng=p.start_rng(0, j)).as_dict()["pose"])
-             if "pose" in world.observe().as_dict() else (world.reset(rng=p.start_rng(0, j)).x,
-                                                           world.observe().y)
-             for j in range(5)}
-    assert len(poses) == 5
+    sx, sy = world.scenario.start
+    poses = []
+    for j in range(5):
+        world.reset(rng=p.start_rng(0, j))
+        poses.append(world.pose)
+    assert len({tuple(round(v, 6) for v in pose) for pose in poses}) == 5
+    for x, y, heading in poses:
+        assert abs(x - sx) <= 15 and abs(y - sy) <= 15 and abs(heading - 90) <= 8
+    assert (sx, sy) not in {(x, y) for x, y, _ in poses}
     a = np.random.default_rng([0, 0]).random(4)           # training episode 0 of seed 0
     b = p.start_rng(0, 0).random(4)
     assert not np.allclose(a, b)
@@ -193,3 +197,16 @@ def test_mba_evaluate_writes_its_table_and_refuses_foreign_files(tmp_path, capsy
     assert mba_cli.main([*argv[:-2], "--policy", "grid:0", "--out", str(tmp_path / "x")]) == 2
     assert "allowed: arm, grid:G" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+
+
+def test_training_on_a_mix_plays_the_maps_in_turn_and_resumes_the_turn():
+    from sim.train import train
+    mix = ["open_place", "simple_workspace"]
+    res = train(mix, 3, seed=2, max_steps=30)
+    assert [h["scenario"] for h in res.history] == ["open_place", "simple_workspace",
+                                                    "open_place"]
+    from firmware.checkpoint import checkpoint_of
+    more = train(mix, 1, checkpoint=checkpoint_of(res.agent, res.info), max_steps=30)
+    assert more.history[0]["scenario"] == "simple_workspace" and more.history[0]["episode"] == 3
+    with pytest.raises(MbaError, match="no scenario given"):
+        train([], 1)
