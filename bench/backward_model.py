@@ -23,6 +23,8 @@ SETTINGS = {
     "min 10 steps, exit on B..D (now)": dict(),
     "min 10 steps, exit on A..E": dict(backup_urfs="ABCDE"),
     "min 10 steps, exit at 150 cm": dict(backup_clear=150.0),
+    "min 10 steps, reversing with the wheel at 20 degrees": dict(backup_steer=20.0),
+    "min 10 steps, reversing with the wheel at 40 degrees": dict(backup_steer=40.0),
 }
 
 
@@ -33,9 +35,10 @@ def main():
     args = ap.parse_args()
     protocol = Protocol(starts=args.starts)
     maps = {f: [generate_feasible(f, 1000 + s)[0] for s in range(args.maps)]
-            for f in ("rooms", "corridors")}
-    print("| backward model | rooms: reached, loop-free, bumps | corridors: the same |")
-    print("|---|---|---|")
+            for f in ("rooms", "corridors", "clutter")}
+    print("| backward model | rooms: reached, loop-free, bumps | corridors: the same | "
+          "clutter: the same |")
+    print("|---|---|---|---|")
     for name, kw in SETTINGS.items():
         cells = []
         for fam, ms in maps.items():

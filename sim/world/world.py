@@ -175,6 +175,11 @@ class World:
     backup_clear : float
         The backward model ends when every URF of ``backup_urfs`` reads more than
         this (cm).
+    backup_steer : float
+        Degrees of wheel angle while the backward model reverses (0: straight, the
+        paper's). Above 0 the wheel turns towards the nearer side (A, B against D, E)
+        so that the car's front swings away from it: a three-point turn, not the
+        paper's backward model (an option measured in docs/world.md).
     backup_urfs : str
         The URFs of that exit test: the paper's "all front URFs" (Sec. VI), read as
         the three that detect a bump, B..D (A..E: the five front ones of Sec. IV-B;
@@ -207,7 +212,7 @@ class World:
                  robot: RobotParams | None = None, sensors: SensorParams | None = None,
                  max_steps=None, start_jitter=(0.0, 0.0), min_backup_steps=10,
                  max_backup_steps=60, rewind_steps=100, backup_clear=100.0,
-                 backup_urfs="BCD", contact_bumps=True):
+                 backup_urfs="BCD", backup_steer=0.0, contact_bumps=True):
         sc = load_scenario(scenario)
         self.scenario: Scenario = sc
         self.params = robot if robot is not None else RobotParams()
@@ -229,6 +234,11 @@ class World:
             raise WorldError(f"backup_urfs {backup_urfs!r} is not allowed; allowed: letters of "
                              f"{''.join(URF_NAMES)}")
         self._backup_idx = [URF_NAMES.index(u) for u in backup_urfs]
+        self.backup_steer = float(backup_steer)
+        if not 0.0 <= self.backup_steer <= self.params.phi_max:
+            raise WorldError(f"backup_steer {backup_steer!r} is out of range; allowed: 0 to "
+                             f"{self.params.phi_max:g} degrees")
+        self._backup_phi = 0.0
         self.contact_bumps = bool(contact_bumps)
         self.rng = rng if rng is not None else np.random.default_rng(seed)
 
@@ -502,7 +512,7 @@ class World:
         the car touched the geometry."""
         p = self.params
         if reversing:
-            phi = 0.0
+            phi = self._backup_phi
             v = -p.reverse_speed
         else:
             phi = steer(self._phi, y, p)
@@ -564,6 +574,11 @@ class World:
             if self.bump_mode == "backward":
                 self._bumps += 1
                 self._backing = True
+                if self.backup_steer:
+                    # reversing with the wheel towards the near side turns the front away
+                    left = min(readings[0], readings[1])
+                    right = min(readings[3], readings[4])
+                    self._backup_phi = -self.backup_steer if left < right else self.backup_steer
                 self._backup_count = 0
                 self._backward_episodes += 1
             elif self.bump_mode == "rewind":

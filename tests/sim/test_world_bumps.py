@@ -238,3 +238,25 @@ def test_random_driving_never_goes_through_walls(name):
             worst = max(worst, overlap_depth(world))
     assert touching > 50
     assert worst < 3.0  # a corner at full lock moves ~3 cm per substep
+
+
+def test_backup_steer_turns_the_front_away_from_the_near_side():
+    from sim.world.errors import WorldError
+    # a wall across the way, the car heading 10 degrees left of square: D (front-right)
+    # meets the wall more squarely and reads nearer than B, so the near side is the right
+    sc = make_scenario(size=(1000, 1000), walls=[[(500, 0), (500, 1000)]], start=(300, 500),
+                       heading=10.0, goal=(800, 500), max_steps=200)
+    headings = {}
+    for steer in (0.0, 30.0):
+        world = World(sc, backup_steer=steer)
+        info = world.observe()
+        while not info.bumped:
+            info = world.step(0.0)
+        before = world.pose[2]
+        while world.observe().learning_paused or world.backing:
+            world.step(0.0)
+        headings[steer] = world.pose[2] - before
+    assert headings[0.0] == pytest.approx(0.0, abs=1e-6)   # the paper's straight reverse
+    assert headings[30.0] > 5.0                            # the front swung left (away)
+    with pytest.raises(WorldError, match="backup_steer 50.0 is out of range"):
+        World(sc, backup_steer=50.0)
