@@ -3,7 +3,7 @@ generated maps, for several settings of the world's backward model.
 
     python bench/backward_model.py [--maps 20] [--starts 3]
 
-For each setting (World keyword arguments) and family (rooms, corridors): the oracle of
+For each setting (World keyword arguments) and family (rooms, corridors, clutter): the oracle of
 :mod:`sim.reference` from ``--starts`` protocol starts (:mod:`sim.evaluate`, seed 0) on
 each of ``--maps`` generated maps (seeds 1000..): success, runs without a bump loop,
 bumps per run. docs/world.md records the figures.
@@ -12,10 +12,9 @@ bumps per run. docs/world.md records the figures.
 import argparse
 import sys
 
-from sim.evaluate import Protocol, aggregate
+from sim.evaluate import Protocol, aggregate, run_record
 from sim.maps import generate_feasible
-from sim.reference import ReferencePolicy
-from sim.world.world import World
+from sim.reference import drive
 
 SETTINGS = {
     "session 4 (min 5 steps, exit on B..D)": dict(min_backup_steps=5),
@@ -44,18 +43,10 @@ def main():
         for fam, ms in maps.items():
             recs = []
             for m in ms:
-                world = World(m, sensors=protocol.sensors(m), start_jitter=protocol.start_jitter,
-                              **kw)
-                policy = ReferencePolicy(m.task)
+                world = protocol.world(m, **kw)
                 for j in range(args.starts):
-                    info = world.reset(rng=protocol.start_rng(0, j))
-                    while not info.done:
-                        info = world.step(policy(info))
-                    mt = world.metrics()
-                    recs.append({"reached": mt.reached_goal, "bumps": mt.bumps,
-                                 "bump_loops": mt.bump_loops, "steps": mt.steps,
-                                 "path_length_cm": mt.path_length,
-                                 "min_clearance_cm": mt.min_clearance, "neurons": 0})
+                    mt = drive(world, rng=protocol.start_rng(0, j))
+                    recs.append(run_record("reference", m.name, 0, j, True, mt))
             a = aggregate(recs)
             cells.append(f"{a['reached']}/{a['runs']}, {100 * a['loop_free']:.0f}%, "
                          f"{a['bumps']:.1f}")

@@ -21,8 +21,7 @@ only on its seeds, not on the process or the order.
 """
 
 import argparse
-import csv
-import io
+import functools
 import json
 import statistics
 import sys
@@ -31,8 +30,8 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from hdl.contract.fileio import atomic_write_bytes, atomic_write_text
-from sim.evaluate import (RECORD_FIELDS, Protocol, aggregate, evaluate_cell, evaluate_maps,
-                          learning_curve)
+from sim.evaluate import (Protocol, aggregate, evaluate_cell, evaluate_maps, learning_curve,
+                          records_csv)
 
 ROOT = Path(__file__).resolve().parents[1]
 #: scenario -> training episodes (experiment letter of Fig. 8)
@@ -44,18 +43,10 @@ LETTERS = {"open_place": "(a)", "corridor": "(b)", "simple_workspace": "(c)",
 POLICIES = ("arm", "untrained", "grid:4", "grid:8", "grid:12", "reference")
 CURVE_POINTS = (0, 2, 5, 10, 20, 30, 40)
 CURVE_POLICIES = ("arm", "grid:8")
+CURVE_STARTS = 5
 FAMILIES = ("rooms", "corridors", "clutter")
 GEN_POLICIES = ("arm", "untrained", "reference")
 GEN_EPISODES = 60
-
-
-def records_csv(records):
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=RECORD_FIELDS, lineterminator="\n")
-    w.writeheader()
-    for r in records:
-        w.writerow({k: r[k] for k in RECORD_FIELDS})
-    return buf.getvalue()
 
 
 def row_md(name, a, extra=""):
@@ -125,7 +116,8 @@ def curves(args, protocol):
     out = Path(args.out) / "curves"
     cells = [(pol, sc, seed, CURVE_POINTS, protocol) for sc in EXPERIMENTS
              for pol in CURVE_POLICIES for seed in range(args.seeds)]
-    results = run_cells(args.jobs, learning_curve, cells)
+    results = run_cells(args.jobs, functools.partial(learning_curve, starts=CURVE_STARTS),
+                        cells)
     data = {}
     for (pol, sc, seed, *_), pts in zip(cells, results):
         data.setdefault((sc, pol), []).append(pts)
@@ -165,12 +157,6 @@ def curves(args, protocol):
     return summary
 
 
-CURVE_STARTS = 5
-
-
-def _evaluate_maps(pol, train_maps, test_maps, seed, episodes, protocol, config):
-    return evaluate_maps(pol, train_maps, test_maps, seed, episodes, protocol, config=config)
-
 
 def generalisation(args, protocol):
     from firmware.config import AgentConfig
@@ -186,10 +172,10 @@ def generalisation(args, protocol):
     for fam in FAMILIES if args.only is None else [args.only]:
         train_maps = [generate_feasible(fam, s)[0] for s in range(args.train_maps)]
         test_maps = [generate_feasible(fam, 1000 + s)[0] for s in range(args.maps)]
-        cells = [(pol, train_maps, test_maps, seed, GEN_EPISODES, protocol, config)
+        cells = [(pol, train_maps, test_maps, seed, GEN_EPISODES, protocol)
                  for pol in GEN_POLICIES for seed in range(args.seeds if pol != "reference"
                                                            else 1)]
-        results = run_cells(args.jobs, _evaluate_maps, cells)
+        results = run_cells(args.jobs, functools.partial(evaluate_maps, config=config), cells)
         recs = [dict(r, family=fam) for rs, _ in results for r in rs]
         records += recs
         groups = [((lambda r, p=p: r["policy"] == p), p) for p in GEN_POLICIES]

@@ -190,12 +190,9 @@ EVAL_SUMMARY = json_kind("an evaluation summary (summary.json of mba evaluate)",
 
 def cmd_evaluate(args):
     """``mba evaluate``: :func:`sim.evaluate.evaluate_cell` over the seeds."""
-    import csv
-    import io
-
     from firmware.config import load_config
     from hdl.contract.fileio import atomic_write_text
-    from .evaluate import RECORD_FIELDS, Protocol, aggregate, evaluate_cell, policy_decoder
+    from .evaluate import Protocol, aggregate, evaluate_cell, policy_decoder, records_csv
     from .world.scenario import load_scenario
 
     sc = load_scenario(args.scenario)
@@ -215,10 +212,6 @@ def cmd_evaluate(args):
               f"{protocol.starts} learning on, "
               f"{sum(r['reached'] for r in recs if not r['learning'])}/{protocol.starts} off",
               file=sys.stderr)
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=RECORD_FIELDS, lineterminator="\n")
-    w.writeheader()
-    w.writerows({k: r[k] for k in RECORD_FIELDS} for r in records)
     summary = {"scenario": sc.name, "policy": args.policy, "episodes": args.episodes,
                "protocol": {"seeds": protocol.seeds, "starts": protocol.starts,
                             "start_jitter": list(protocol.start_jitter),
@@ -233,7 +226,7 @@ def cmd_evaluate(args):
               f"{a['bumps']:.2f} bumps/run, {a['bump_loops']} bump loops, "
               f"{a['path_length_cm']:.0f} cm, clearance {a['min_clearance_cm']:.0f} cm")
     out = Path(args.out)
-    atomic_write_text(out / "runs.csv", buf.getvalue())
+    atomic_write_text(out / "runs.csv", records_csv(records))
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=1) + "\n")
     return 0
 
@@ -330,7 +323,7 @@ def cmd_world(args):
         print(f"wrote {out}")
         return 0
 
-    from .reference import ReferencePolicy
+    from .reference import drive
     from .world.sensors import SensorParams
     from .world.world import World
 
@@ -339,11 +332,7 @@ def cmd_world(args):
         sensors = SensorParams(noise_sigma=args.noise, dropout=scenario.dropout)
     world = World(scenario, seed=args.seed, bump_mode=args.bump_mode,
                   max_steps=args.max_steps, sensors=sensors)
-    policy = ReferencePolicy(scenario.task)
-    info = world.observe()
-    while not info.done:
-        info = world.step(policy(info))
-    metrics = world.metrics()
+    metrics = drive(world)
     atomic_write_bytes(out, figure_bytes(plot_run(world=world), fmt))
     print(metrics.summary())
     print(f"wrote {out}")

@@ -29,10 +29,12 @@ the runs without a bump loop.
 
 from __future__ import annotations
 
+import csv
+import io
 import math
 import statistics
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -40,7 +42,7 @@ from firmware.checkpoint import checkpoint_of, restore
 from hdl.contract.errors import MbaError
 from .cosim.backends import make_agent, parse_decoder
 from .loop import TASK_ROOTS, run_episode
-from .reference import ReferencePolicy
+from .reference import drive
 from .train import DEFAULT_JITTER, train
 from .world.scenario import load_scenario
 from .world.sensors import SensorParams
@@ -49,7 +51,7 @@ from .world.world import World
 __all__ = ["Protocol", "POLICIES", "EVAL_STREAM", "policy_decoder", "train_policy",
            "evaluate_agent", "evaluate_reference", "evaluate_cell", "evaluate_maps",
            "learning_curve",
-           "run_record", "aggregate", "wilson_interval", "RECORD_FIELDS"]
+           "run_record", "records_csv", "aggregate", "wilson_interval", "RECORD_FIELDS"]
 
 #: First word of every evaluation world's seed sequence ("EVAL"): no training world
 #: (seeded ``[seed, episode]``) draws the same numbers.
@@ -102,18 +104,16 @@ class Protocol:
             return SensorParams(noise_sigma=sc.noise_sigma, dropout=sc.dropout)
         return SensorParams(noise_sigma=self.noise_sigma, dropout=self.dropout)
 
-    def world(self, scenario):
-        """A world of ``scenario`` under the protocol (jitter, sensors)."""
+    def world(self, scenario, **options):
+        """A world of ``scenario`` under the protocol (jitter, sensors); ``options``:
+        any other :class:`~sim.world.world.World` option (the backward model's, say)."""
         sc = load_scenario(scenario)
-        return World(sc, sensors=self.sensors(sc), start_jitter=self.start_jitter)
+        return World(sc, sensors=self.sensors(sc), start_jitter=self.start_jitter, **options)
 
     @staticmethod
     def start_rng(seed, start):
         """The generator of evaluation start ``start`` of training seed ``seed``."""
         return np.random.default_rng([EVAL_STREAM, seed, start])
-
-    def scaled(self, **changes):
-        return replace(self, **changes)
 
 
 def policy_decoder(policy):
@@ -127,6 +127,18 @@ def policy_decoder(policy):
                    "reference")
 
 
+def _train(scenario, episodes, seed, decoder, protocol, config, checkpoint=None):
+    """:func:`sim.train.train` under the protocol's jitter and (the first map's)
+    sensors; returns ``(TrainResult, checkpoint of the agent)``. The checkpoint's
+    info records the decoder (``train`` does)."""
+    first = scenario[0] if isinstance(scenario, (list, tuple)) else scenario
+    sens = protocol.sensors(first)
+    res = train(scenario, episodes, seed=seed, config=config, checkpoint=checkpoint,
+                decoder=decoder, start_jitter=protocol.start_jitter,
+                noise_sigma=sens.noise_sigma, dropout=sens.dropout)
+    return res, checkpoint_of(res.agent, res.info)
+
+
 def train_policy(policy, scenario, seed, episodes, protocol=Protocol(), config=None):
     """Train ``policy``'s agent with ``seed``; returns ``(checkpoint, seconds)``.
 
@@ -134,17 +146,10 @@ def train_policy(policy, scenario, seed, episodes, protocol=Protocol(), config=N
     decoder = policy_decoder(policy)
     if policy == "reference":
         raise MbaError("the reference policy is not trained")
-    n = 0 if policy == "untrained" else episodes
-    first = scenario[0] if isinstance(scenario, (list, tuple)) else scenario
-    sens = protocol.sensors(first)
     t0 = time.perf_counter()
-    res = train(scenario, n, seed=seed, config=config, decoder=decoder,
-                start_jitter=protocol.start_jitter, noise_sigma=sens.noise_sigma,
-                dropout=sens.dropout)
-    info = dict(res.info)
-    if decoder is not None:
-        info["decoder"] = decoder
-    return checkpoint_of(res.agent, info), time.perf_counter() - t0
+    _, ck = _train(scenario, 0 if policy == "untrained" else episodes, seed, decoder,
+                   protocol, config)
+    return ck, time.perf_counter() - t0
 
 
 def run_record(policy, scenario, seed, start, learning, metrics, neurons=0):
@@ -185,13 +190,9 @@ def evaluate_reference(scenario, seed, protocol=Protocol(), starts=None):
     as the agents'); one record per start for learning on and one for off."""
     sc = load_scenario(scenario)
     world = protocol.world(sc)
-    policy = ReferencePolicy(sc.task)
     out = []
     for j in range(protocol.starts if starts is None else starts):
-        info = world.reset(rng=protocol.start_rng(seed, j))
-        while not info.done:
-            info = world.step(policy(info))
-        m = world.metrics()
+        m = drive(world, rng=protocol.start_rng(seed, j))
         for learn in (True, False):
             out.append(run_record("reference", sc.name, seed, j, learn, m))
     return out
@@ -244,20 +245,13 @@ def learning_curve(policy, scenario, seed, points, protocol=Protocol(), *, start
         ``{"episodes", "success", "bumps", "steps"}`` per point.
     """
     decoder = policy_decoder(policy)
-    sens = protocol.sensors(scenario)
     ck = None
     done = 0
     out = []
     for n in points:
         if n < done:
             raise MbaError(f"learning curve points must increase; got {list(points)}")
-        res = train(scenario, n - done, seed=seed, config=config, checkpoint=ck,
-                    decoder=decoder, start_jitter=protocol.start_jitter,
-                    noise_sigma=sens.noise_sigma, dropout=sens.dropout)
-        info = dict(res.info)
-        if decoder is not None:
-            info["decoder"] = decoder
-        ck = checkpoint_of(res.agent, info)
+        _, ck = _train(scenario, n - done, seed, decoder, protocol, config, checkpoint=ck)
         done = n
         recs = evaluate_agent(ck, scenario, seed, protocol, learn=False, policy=policy,
                               starts=starts)
@@ -266,6 +260,15 @@ def learning_curve(policy, scenario, seed, points, protocol=Protocol(), *, start
                     "bumps": statistics.mean(r["bumps"] for r in recs),
                     "steps": statistics.mean(r["steps"] for r in recs)})
     return out
+
+
+def records_csv(records):
+    """Run records as CSV text, one row each, the columns of :data:`RECORD_FIELDS`."""
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=RECORD_FIELDS, lineterminator="\n")
+    w.writeheader()
+    w.writerows({k: r[k] for k in RECORD_FIELDS} for r in records)
+    return buf.getvalue()
 
 
 def wilson_interval(successes, n, z=1.959964):

@@ -13,7 +13,7 @@ the nominal start is.
 from __future__ import annotations
 
 from hdl.contract.errors import MbaError
-from .reference import ReferencePolicy
+from .reference import drive
 from .world.generate import FAMILIES, generate
 from .world.sensors import SensorParams
 from .world.world import World
@@ -27,12 +27,7 @@ MAX_ATTEMPTS = 50
 def feasible(scenario):
     """Whether the reference policy drives ``scenario`` to the goal from its nominal
     start, with ideal sensors, without a bump loop. Returns ``(ok, metrics)``."""
-    world = World(scenario, sensors=SensorParams())
-    policy = ReferencePolicy(world.scenario.task)
-    info = world.observe()
-    while not info.done:
-        info = world.step(policy(info))
-    m = world.metrics()
+    m = drive(World(scenario, sensors=SensorParams()))
     return bool(m.reached_goal and m.bump_loops == 0), m
 
 

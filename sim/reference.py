@@ -27,7 +27,7 @@ from .world.scenario import TASKS
 from .world.sensors import SensorParams
 from .world.world import World
 
-__all__ = ["ReferencePolicy", "run_reference"]
+__all__ = ["ReferencePolicy", "run_reference", "drive"]
 
 
 class ReferencePolicy:
@@ -84,6 +84,16 @@ class ReferencePolicy:
         return sign(self.expected(info) - info.phi)
 
 
+def drive(world, rng=None):
+    """Drive ``world`` with the reference policy of its task to the end of the run:
+    from a reset with ``rng`` if given, else from where it is. Returns its metrics."""
+    policy = ReferencePolicy(world.scenario.task)
+    info = world.observe() if rng is None else world.reset(rng=rng)
+    while not info.done:
+        info = world.step(policy(info))
+    return world.metrics()
+
+
 def run_reference(scenario, seed=0, bump_mode=None, noise_sigma=3.0, start_jitter=(15.0, 8.0),
                   **world_kwargs):
     """Drive a scenario with the reference policy to the end of the run.
@@ -109,8 +119,5 @@ def run_reference(scenario, seed=0, bump_mode=None, noise_sigma=3.0, start_jitte
     """
     world = World(scenario, seed=seed, bump_mode=bump_mode, start_jitter=start_jitter,
                   sensors=SensorParams(noise_sigma=noise_sigma), **world_kwargs)
-    policy = ReferencePolicy(world.scenario.task)
-    info = world.observe()
-    while not info.done:
-        info = world.step(policy(info))
+    drive(world)
     return world

@@ -15,8 +15,8 @@ It is a model only (no RTL): a baseline of the learning, not a design.
 """
 
 from .errors import MbaError
-from .model import ArmDecoderModel, DecodeResult, _sext, normalise
-from .params import RAW_BITS, DecoderParams
+from .model import ArmDecoderModel, DecodeResult
+from .params import DecoderParams
 
 __all__ = ["FixedGridDecoder", "grid_cells"]
 
@@ -73,14 +73,7 @@ class FixedGridDecoder(ArmDecoderModel):
         return j
 
     def decode(self, raw=None):
-        p = self.params
-        if raw is not None:
-            if len(raw) != p.dims:
-                raise ValueError(f"decode needs {p.dims} raw inputs, got {len(raw)}")
-            self.raw = [_sext(int(x), RAW_BITS) for x in raw]
-        s = [normalise(x, off, k, p.width)
-             for x, off, k in zip(self.raw, self.norm_offset, self.norm_scale)]
-        j = self.region(s)
+        j = self.region(self.normalised(raw))
         self.decodes = (self.decodes + 1) & 0xFFFFFFFF
         self.last = DecodeResult((j,), None, None, False, self._used, 0)
         self.done = True

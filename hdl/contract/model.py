@@ -154,6 +154,17 @@ class ArmDecoderModel:
         return list(self.neuron(j))
 
     # ------------------------------------------------------------------ decode
+    def normalised(self, raw=None):
+        """The normaliser's outputs S_i (W bits) of the raw inputs ``raw`` (stored in the
+        INPUT registers first), or of those already there."""
+        p = self.params
+        if raw is not None:
+            if len(raw) != p.dims:
+                raise ValueError(f"decode needs {p.dims} raw inputs, got {len(raw)}")
+            self.raw = [_sext(int(x), RAW_BITS) for x in raw]
+        return [normalise(x, off, k, p.width)
+                for x, off, k in zip(self.raw, self.norm_offset, self.norm_scale)]
+
     def decode(self, raw=None):
         """One decode of the raw inputs (or of those in the INPUT registers).
 
@@ -162,13 +173,8 @@ class ArmDecoderModel:
         DecodeResult
         """
         p = self.params
-        if raw is not None:
-            if len(raw) != p.dims:
-                raise ValueError(f"decode needs {p.dims} raw inputs, got {len(raw)}")
-            self.raw = [_sext(int(x), RAW_BITS) for x in raw]
-        fc, cw, width = p.centre_frac, p.cw, p.width
-        s = [normalise(x, off, k, width) << fc
-             for x, off, k in zip(self.raw, self.norm_offset, self.norm_scale)]
+        fc, cw = p.centre_frac, p.cw
+        s = [v << fc for v in self.normalised(raw)]
 
         top = self._top
         c, t, pr, valid = self.c, self.t, self.pr, self.valid

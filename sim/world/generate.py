@@ -32,7 +32,7 @@ import numpy as np
 
 from .errors import WorldError
 from .geometry import polygon_edges, points_segments_distance, polygons_overlap
-from .scenario import Box, make_scenario
+from .scenario import DEFAULT_WALL_THICKNESS, Box, make_scenario
 
 __all__ = ["FAMILIES", "FAMILY_IDS", "generate", "family_rng"]
 
@@ -40,7 +40,6 @@ __all__ = ["FAMILIES", "FAMILY_IDS", "generate", "family_rng"]
 FAMILIES = ("rooms", "corridors", "clutter")
 #: Each family's first word of its seed sequence (so family A's seed 3 is not B's).
 FAMILY_IDS = {"rooms": 0x524F4F4D, "corridors": 0x434F5252, "clutter": 0x434C5554}
-WALL = 10.0          # cm, the thickness of generated walls
 #: Least distance (cm) from the goal to any wall or box: the range finders sit 110 cm
 #: ahead of the rear axle (the point that must come within the goal's 40 cm) and a
 #: bump is a reading below 60 cm, so a goal closer to an obstacle than about 170 cm
@@ -157,7 +156,10 @@ def rooms(seed, attempt=0):
         tree.append(extra[int(rng.integers(len(extra)))])
     walls = _grid_walls(nx, ny, cw, ch, tree, lambda: _u(rng, 230, 300), rng)
     start = (cw / 2 + _u(rng, -100, 100), ch / 2 + _u(rng, -100, 100))
-    gx, gy = cw / 2 - GOAL_CLEARANCE - WALL, ch / 2 - GOAL_CLEARANCE - WALL
+    # the goal's room: GOAL_CLEARANCE from its walls (the generated walls' thickness
+    # counted whole, to keep a margin)
+    gx = cw / 2 - GOAL_CLEARANCE - DEFAULT_WALL_THICKNESS
+    gy = ch / 2 - GOAL_CLEARANCE - DEFAULT_WALL_THICKNESS
     goal = ((nx - 0.5) * cw + _u(rng, -gx, gx), (ny - 0.5) * ch + _u(rng, -gy, gy))
     heading = _u(rng, -180, 180)
     return make_scenario(

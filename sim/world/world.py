@@ -396,7 +396,6 @@ class World:
         self._steps = 0
         self._backing = False
         self._backup_count = 0
-        self._bumps = 0
         self._bump_log = []
         self._rewinds = 0
         self._backward_steps = 0
@@ -493,9 +492,7 @@ class World:
         if reversing:
             bumped, kind = self._back_up(readings)
         else:
-            bumped, kind = self._detect_bump(readings, touched)
-            if bumped and self._bumps > len(self._bump_log):
-                self._bump_log.append((self._steps, float(x), float(yy)))
+            bumped, kind = self._detect_bump(readings, touched, x, yy)
         self._record(x, yy, psi, kind, touched)
         rewound = bumped and self.bump_mode == "rewind"
         if rewound:
@@ -560,10 +557,10 @@ class World:
             self._backing = False
         return False, KIND_REVERSE
 
-    def _detect_bump(self, readings, touched):
+    def _detect_bump(self, readings, touched, x, y):
         """A bump: a front URF below r_min, or (``contact_bumps``) a touch. It is
-        counted, and in ``"backward"`` mode starts the backward model. Returns
-        ``(bumped, kind)``."""
+        counted (logged with the step and the pose ``x, y``: :attr:`bump_log`), and in
+        ``"backward"`` mode starts the backward model. Returns ``(bumped, kind)``."""
         cond = self._front(readings) < self.sensor_params.r_min or \
             (touched and self.contact_bumps)
         bumped = False
@@ -571,8 +568,10 @@ class World:
         if cond:
             bumped = True
             kind = KIND_BUMP
+            # "none" counts rising edges only; the other modes every bump
+            if self.bump_mode != "none" or not self._prev_bump:
+                self._bump_log.append((self._steps, float(x), float(y)))
             if self.bump_mode == "backward":
-                self._bumps += 1
                 self._backing = True
                 if self.backup_steer:
                     # reversing with the wheel towards the near side turns the front away
@@ -581,10 +580,6 @@ class World:
                     self._backup_phi = -self.backup_steer if left < right else self.backup_steer
                 self._backup_count = 0
                 self._backward_episodes += 1
-            elif self.bump_mode == "rewind":
-                self._bumps += 1
-            elif not self._prev_bump:  # "none": count rising edges only
-                self._bumps += 1
         self._prev_bump = cond
         return bumped, kind
 
@@ -668,7 +663,7 @@ class World:
             ``backward_steps`` (cycles spent reversing), ``collisions`` (pymunk
             contact begins), ``path_length`` (cm driven, forward and back).
         """
-        return {"bumps": self._bumps, "rewinds": self._rewinds,
+        return {"bumps": len(self._bump_log), "rewinds": self._rewinds,
                 "backward_episodes": self._backward_episodes,
                 "backward_steps": self._backward_steps, "collisions": self._contacts,
                 "path_length": self._path_length}
