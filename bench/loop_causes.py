@@ -3,7 +3,7 @@ module steered into them.
 
     python bench/loop_causes.py [--family rooms] [--maps 40] [--seed 0]
 
-Trains the agent as ``bench/experiments.py generalisation`` does (60 episodes on a mix
+Trains the agent as ``sweeps/generalisation.toml`` does (60 episodes on a mix
 of the family's maps 0-19, seed ``--seed``), runs it from one protocol start on each of
 ``--maps`` unseen maps (seeds 1000..) with learning on, and for every bump of a loop
 (three bumps within 100 steps, :func:`sim.world.metrics.bump_loops`) reports whether a

@@ -153,6 +153,53 @@ def register(subparsers):
     p.set_defaults(func=cmd_train)
 
     _evaluate_parser(subparsers)
+    _sweep_parser(subparsers)
+
+
+def _sweep_parser(subparsers):
+    p = subparsers.add_parser(
+        "sweep", help="run a sweep file's grid of protocol runs on a Dask cluster",
+        description="Run every run of a sweep file (docs/sweeps.md: scenarios, seeds, "
+                    "policies, backends, a grid of configuration overrides) under the "
+                    "evaluation protocol, each run a Dask task: on a local cluster of "
+                    "--workers processes, or on the cluster of --scheduler. Writes each "
+                    "run's outputs under DIR/RUN-ID/ and the tables (runs, points, "
+                    "episodes) and plots in DIR. Run again with the same DIR to resume: "
+                    "complete runs are skipped, failed ones tried again.")
+    p.add_argument("sweep", metavar="SWEEP.toml", help="the sweep file")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="results directory (default: runs/sweeps/<sweep file's stem>)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="a running Dask scheduler (tcp://host:8786); default: start a "
+                        "LocalCluster")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="LocalCluster worker processes (default: the machine's cores)")
+    p.add_argument("--no-progress", action="store_true",
+                   help="a line per run instead of the progress bar")
+    p.add_argument("--plan", action="store_true",
+                   help="read and check the sweep file, print what it would run, write nothing")
+    p.set_defaults(func=cmd_sweep)
+
+
+def cmd_sweep(args):
+    """``mba sweep``: :func:`sim.sweep.run_sweep`."""
+    from .sweep import load_sweep, run_sweep
+
+    if args.scheduler is not None and args.workers is not None:
+        raise MbaError("--workers starts a local cluster; with --scheduler the cluster's "
+                       "own workers run the sweep: give one of the two")
+    sweep = load_sweep(args.sweep)
+    if args.plan:
+        plan = sweep.plan()
+        print(f"sweep {sweep.name} ({sweep.digest}): {sweep.description}")
+        for key, value in plan.items():
+            print(f"{key.replace('_', ' '):20s} {value}")
+        return 0
+    out = args.out or str(Path("runs") / "sweeps" / Path(args.sweep).stem)
+    res = run_sweep(sweep, out, text=Path(args.sweep).read_text(encoding="utf-8-sig"),
+                    scheduler=args.scheduler, workers=args.workers,
+                    progress=False if args.no_progress else None)
+    return 1 if res.failed else 0
 
 
 def _evaluate_parser(subparsers):

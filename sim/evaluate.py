@@ -41,16 +41,17 @@ import numpy as np
 from firmware.checkpoint import checkpoint_of, restore
 from hdl.contract.errors import MbaError
 from .cosim.backends import make_agent, parse_decoder
-from .loop import TASK_ROOTS, run_episode
+from .loop import TASK_ROOTS, DecoderDigest, run_episode
 from .reference import drive
 from .train import DEFAULT_JITTER, train
+from .world.metrics import RunMetrics
 from .world.scenario import load_scenario
 from .world.sensors import SensorParams
 from .world.world import World
 
 __all__ = ["Protocol", "POLICIES", "EVAL_STREAM", "policy_decoder", "train_policy",
-           "evaluate_agent", "evaluate_reference", "evaluate_cell", "evaluate_maps",
-           "learning_curve",
+           "train_agent", "evaluate_agent", "evaluate_starts", "neurons_by_module",
+           "evaluate_reference", "evaluate_cell",
            "run_record", "records_csv", "aggregate", "wilson_interval", "RECORD_FIELDS"]
 
 #: First word of every evaluation world's seed sequence ("EVAL"): no training world
@@ -111,9 +112,14 @@ class Protocol:
         return World(sc, sensors=self.sensors(sc), start_jitter=self.start_jitter, **options)
 
     @staticmethod
-    def start_rng(seed, start):
+    def start_seed(seed, start):
+        """The seed sequence of evaluation start ``start`` of training seed ``seed``."""
+        return [EVAL_STREAM, int(seed), int(start)]
+
+    @classmethod
+    def start_rng(cls, seed, start):
         """The generator of evaluation start ``start`` of training seed ``seed``."""
-        return np.random.default_rng([EVAL_STREAM, seed, start])
+        return np.random.default_rng(cls.start_seed(seed, start))
 
 
 def policy_decoder(policy):
@@ -127,10 +133,12 @@ def policy_decoder(policy):
                    "reference")
 
 
-def _train(scenario, episodes, seed, decoder, protocol, config, checkpoint=None):
+def train_agent(scenario, episodes, seed, decoder=None, protocol=Protocol(), config=None,
+                checkpoint=None):
     """:func:`sim.train.train` under the protocol's jitter and (the first map's)
     sensors; returns ``(TrainResult, checkpoint of the agent)``. The checkpoint's
-    info records the decoder (``train`` does)."""
+    info records the decoder (``train`` does). From a ``checkpoint`` it goes on
+    counting episodes: the agent is the one a single longer training gives."""
     first = scenario[0] if isinstance(scenario, (list, tuple)) else scenario
     sens = protocol.sensors(first)
     res = train(scenario, episodes, seed=seed, config=config, checkpoint=checkpoint,
@@ -147,7 +155,7 @@ def train_policy(policy, scenario, seed, episodes, protocol=Protocol(), config=N
     if policy == "reference":
         raise MbaError("the reference policy is not trained")
     t0 = time.perf_counter()
-    _, ck = _train(scenario, 0 if policy == "untrained" else episodes, seed, decoder,
+    _, ck = train_agent(scenario, 0 if policy == "untrained" else episodes, seed, decoder,
                    protocol, config)
     return ck, time.perf_counter() - t0
 
@@ -165,24 +173,74 @@ def run_record(policy, scenario, seed, start, learning, metrics, neurons=0):
 
 
 def evaluate_agent(checkpoint, scenario, seed, protocol=Protocol(), *, learn=True,
-                   policy="arm", starts=None):
+                   policy="arm", starts=None, backend="model", build_root=None):
     """The protocol's starts of one trained agent; returns their records.
 
     Each start restores ``checkpoint`` into a fresh agent (on the decoder the
     checkpoint's info names), then runs one episode with exploration off."""
-    sc = load_scenario(scenario)
+    n = protocol.starts if starts is None else starts
+    return evaluate_starts(checkpoint, [(scenario, seed, j, learn) for j in range(n)],
+                           protocol, policy=policy, backend=backend, build_root=build_root)
+
+
+def evaluate_starts(checkpoint, cases, protocol=Protocol(), *, policy="arm", backend="model",
+                    build_root=None):
+    """Evaluation episodes of one trained agent: ``cases`` is a list of
+    ``(scenario, seed, start, learn)``; returns one record each, in order.
+
+    ``backend="model"`` runs them here; ``icarus`` or ``verilator`` in one cocotb
+    simulation of the coprocessor (:func:`sim.cosim.episodes_job.run_episodes`,
+    built under ``build_root``), each episode from the restored checkpoint, and in
+    lockstep with the model: the decoder trace digest of every episode must equal the
+    model's, else :class:`MbaError`."""
+    cases = [(load_scenario(sc), seed, j, learn) for sc, seed, j, learn in cases]
     decoder = checkpoint.info.get("decoder")
-    world = protocol.world(sc)
-    root = TASK_ROOTS[sc.task]
-    out = []
-    for j in range(protocol.starts if starts is None else starts):
+    if backend not in ("model", "icarus", "verilator"):
+        raise MbaError(f"evaluation backend {backend!r} is not allowed; allowed: model, "
+                       "icarus, verilator")
+    if backend != "model" and decoder is not None:
+        raise MbaError(f"decoder {decoder!r} exists on the model backend only, not on "
+                       f"{backend!r}")
+    worlds = {}
+    out, digests = [], []
+    for sc, seed, j, learn in cases:
+        if sc.name not in worlds:
+            worlds[sc.name] = protocol.world(sc)
         agent = make_agent("model", checkpoint.config, decoder=decoder)
         restore(agent, checkpoint)
-        res = run_episode(agent, world, root=root, learn=learn, explore=False,
-                          rng=protocol.start_rng(seed, j))
+        digest = DecoderDigest()
+        res = run_episode(agent, worlds[sc.name], root=TASK_ROOTS[sc.task], learn=learn,
+                          explore=False, rng=protocol.start_rng(seed, j),
+                          on_step=lambda info, d: digest.add(info.step, d))
+        digests.append(digest.hexdigest())
         out.append(run_record(policy, sc.name, seed, j, learn, res.metrics,
                               sum(res.neurons.values())))
-    return out
+    if backend == "model":
+        return out
+    from .cosim.episodes_job import run_episodes
+    episodes = [{"scenario": sc.to_dict(), "noise_sigma": protocol.sensors(sc).noise_sigma,
+                 "dropout": protocol.sensors(sc).dropout,
+                 "start_jitter": list(protocol.start_jitter),
+                 "rng": protocol.start_seed(seed, j),
+                 "learn": bool(learn), "root": TASK_ROOTS[sc.task]}
+                for sc, seed, j, learn in cases]
+    rtl = run_episodes(backend, checkpoint, episodes, build_root=build_root)
+    recs = []
+    for k, ((sc, seed, j, learn), got) in enumerate(zip(cases, rtl)):
+        if got["decoder_trace_sha256"] != digests[k]:
+            raise MbaError(f"{backend} and the model differ: {sc.name}, seed {seed}, start "
+                           f"{j}, learning {'on' if learn else 'off'}: decoder trace "
+                           f"{got['decoder_trace_sha256'][:16]} on the RTL, "
+                           f"{digests[k][:16]} on the model")
+        recs.append(run_record(policy, sc.name, seed, j, learn, RunMetrics(**got["metrics"]),
+                               got["neurons"]))
+    return recs
+
+
+def neurons_by_module(checkpoint):
+    """Neurons in use in each module's decoder table of a checkpoint."""
+    return {m["name"]: int(checkpoint.states[m["name"]]["table"][:, 0].sum())
+            for m in checkpoint.modules}
 
 
 def evaluate_reference(scenario, seed, protocol=Protocol(), starts=None):
@@ -211,55 +269,6 @@ def evaluate_cell(policy, scenario, seed, episodes, protocol=Protocol(), *, trai
     for learn in (True, False):
         recs += evaluate_agent(ck, scenario, seed, protocol, learn=learn, policy=policy)
     return recs, secs
-
-
-def evaluate_maps(policy, train_maps, test_maps, seed, episodes, protocol=Protocol(), *,
-                  config=None, starts=1):
-    """Generalisation: train ``policy`` with ``seed`` on the mix ``train_maps`` (episode
-    k plays map k mod M), then ``starts`` protocol starts on each of ``test_maps``
-    (maps it has never seen), learning on and off. The reference policy is not
-    trained. Returns ``(records, train_seconds)``."""
-    recs = []
-    if policy == "reference":
-        for m in test_maps:
-            recs += evaluate_reference(m, seed, protocol, starts=starts)
-        return recs, 0.0
-    ck, secs = train_policy(policy, list(train_maps), seed, episodes, protocol, config)
-    for learn in (True, False):
-        for m in test_maps:
-            recs += evaluate_agent(ck, m, seed, protocol, learn=learn, policy=policy,
-                                   starts=starts)
-    return recs, secs
-
-
-def learning_curve(policy, scenario, seed, points, protocol=Protocol(), *, starts=5,
-                   config=None):
-    """Success and bumps of the frozen policy (learning off, exploration off) after
-    each number of training episodes in ``points`` (increasing), ``starts`` protocol
-    starts each. Training goes on from one point to the next (:func:`sim.train.train`
-    from the checkpoint gives the same agent as one longer training).
-
-    Returns
-    -------
-    list of dict
-        ``{"episodes", "success", "bumps", "steps"}`` per point.
-    """
-    decoder = policy_decoder(policy)
-    ck = None
-    done = 0
-    out = []
-    for n in points:
-        if n < done:
-            raise MbaError(f"learning curve points must increase; got {list(points)}")
-        _, ck = _train(scenario, n - done, seed, decoder, protocol, config, checkpoint=ck)
-        done = n
-        recs = evaluate_agent(ck, scenario, seed, protocol, learn=False, policy=policy,
-                              starts=starts)
-        out.append({"episodes": n,
-                    "success": sum(r["reached"] for r in recs) / len(recs),
-                    "bumps": statistics.mean(r["bumps"] for r in recs),
-                    "steps": statistics.mean(r["steps"] for r in recs)})
-    return out
 
 
 def records_csv(records):

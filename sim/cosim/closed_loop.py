@@ -71,14 +71,10 @@ if cocotb is not None and os.environ.get(JOB_ENV):
 
         from firmware.agent import Agent
         from ..loop import agent_config, load_agent_state, run_with_agent
-        from .testbench import CLOCK_NS, BlockingBus, DecoderTestbench, RegisterManager, run_sync
+        from .testbench import CLOCK_NS, run_firmware
         job = json.loads(Path(os.environ[JOB_ENV]).read_text())
-        tb = DecoderTestbench(dut)
-        await tb.start(axi=False)
-        manager = RegisterManager(dut)
 
-        def body():
-            bus = BlockingBus(manager)
+        def body(bus):
             cfg = agent_config(job["checkpoint"], job["config"])
             agent = Agent(bus, cfg)
             if job["checkpoint"]:
@@ -89,4 +85,4 @@ if cocotb is not None and os.environ.get(JOB_ENV):
                 bus_counter=lambda: bus.accesses,
                 cycle_counter=lambda: get_sim_time("ns") / CLOCK_NS)
 
-        await run_sync(body)
+        await run_firmware(dut, body)

@@ -59,6 +59,16 @@ async def run_sync(fn, *args):
             req = child.switch(res)
 
 
+async def run_firmware(dut, body):
+    """The jobs' test body: start the coprocessor's testbench (clock, reset; the bus
+    through :class:`RegisterManager`), then run ``body(bus)`` through :func:`run_sync`
+    with ``bus`` a :class:`BlockingBus`, and return its result."""
+    tb = DecoderTestbench(dut)
+    await tb.start(axi=False)
+    bus = BlockingBus(RegisterManager(dut))
+    return await run_sync(body, bus)
+
+
 async def _wait_not_busy(busy, falling, clock_edge):
     """Wait until ``busy`` is low, and believe a falling edge only at the next clock edge.
 

@@ -1,7 +1,7 @@
-"""Bad files, generated: the four loaders users feed never crash.
+"""Bad files, generated: the loaders users feed never crash.
 
 Property (``docs/inputs.md``): whatever the bytes of a scenario TOML, a decode CSV, an
-agent configuration TOML or a checkpoint ``.npz``, the loader either loads it or raises
+agent configuration TOML, a checkpoint ``.npz`` or a sweep file, the loader either loads it or raises
 its one user-facing error (:class:`~sim.world.errors.WorldError` for the world,
 :class:`~hdl.contract.errors.MbaError` for the rest), and the ``mba`` command that reads
 it either works or prints exactly one ``mba: error: ...`` line (exit status 2), never a
@@ -470,3 +470,29 @@ def _npy_header(d):
     buf = io.BytesIO()
     np.lib.format.write_array_header_1_0(buf, d)
     return buf.getvalue()
+
+
+# ---------------------------------------------------------------------- sweep files
+SWEEP_DOC = {"sweep": {"description": "d", "seeds": [0, 3], "starts": 2,
+                       "policies": ["arm", "grid:4", "reference"], "backends": ["model"],
+                       "learning": [True, False]},
+             "protocol": {"start_jitter": [15.0, 8.0], "noise_sigma": 2.0, "dropout": 0.02},
+             "scenario": [{"name": "open_place", "episodes": 2},
+                          {"family": "rooms", "train_maps": [0, 3], "test_maps": [10, 12],
+                           "episodes": 3, "starts": 1}],
+             "grid": {"learning.t_min": [0.03, 0.05], "episodes": [1, 2]},
+             "point": [{"modules.cruise.neurons": 64, "senses.rho1": 120.0}]}
+SWEEP_TEXT = tomli_w.dumps(SWEEP_DOC)
+SWEEP_FILES = toml_files(SWEEP_TEXT, SWEEP_DOC)
+
+
+@hsettings("direct")
+@given(data=SWEEP_FILES)
+def test_load_sweep_raises_only_mba_error(tmp_path, data):
+    from sim.sweep import load_sweep
+    f = tmp_path / "sweep.toml"
+    f.write_bytes(data)
+    try:
+        load_sweep(f).runs()                   # read, checked, and expanded
+    except MbaError as exc:
+        assert "\n" not in str(exc) and str(f) in str(exc)

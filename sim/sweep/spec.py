@@ -1,0 +1,552 @@
+"""The sweep file: what ``mba sweep SWEEP.toml`` runs, read, checked and expanded.
+
+A sweep file is TOML (``docs/sweeps.md``; ``sweeps/*.toml`` are examples)::
+
+    [sweep]
+    description = "..."
+    seeds = 10                    # training seeds 0..9, or a list: [0, 4, 7]
+    starts = 10                   # protocol starts per trained agent (per map of a family)
+    policies = ["arm"]            # arm, untrained, grid:G, reference
+    backends = ["model"]          # model, amaranth, icarus, verilator (evaluation)
+    learning = [true, false]      # evaluate with learning on, off, or both
+    config = "agent.toml"         # base agent configuration (default: built in)
+
+    [protocol]                    # optional: the protocol's worlds (sim/evaluate.py)
+    start_jitter = [15.0, 8.0]    # cm, degrees
+    noise_sigma = 2.0             # cm
+    dropout = 0.02
+
+    [[scenario]]                  # one table per scenario:
+    name = "open_place"           #   a built-in,
+    # file = "maps/x.toml"        #   or a scenario file (relative to the sweep file),
+    # family = "rooms"            #   or generated maps of a family:
+    # train_maps = [0, 20]        #     train on a mix of map seeds 0..19,
+    # test_maps = [1000, 1100]    #     evaluate on seeds 1000..1099 (never trained on)
+    episodes = 10                 # training episodes
+
+    [grid]                        # every combination of these values ...
+    "learning.t_min" = [0.03, 0.05]
+    episodes = [0, 5, 10]
+
+    [[point]]                     # ... and/or points one by one
+    "senses.rho1" = 120.0
+
+A point's keys are ``episodes`` (training episodes, in place of the scenarios' own)
+and paths into the agent configuration (``firmware/config.py``): ``senses.KEY``,
+``learning.KEY`` and ``modules.NAME.KEY``; the decoder shape is ``learning.neurons``,
+``learning.lanes``, ``learning.width`` (or per module). Every point is checked by
+building its configuration: a mistake is one error naming the file, the point and
+the key.
+
+:func:`load_sweep` returns a :class:`Sweep`; :meth:`Sweep.runs` its runs, one per
+(scenario, policy, point, seed, backend), each naming the training it needs
+(:class:`Training`: runs that differ only in their backend, and ``untrained`` and
+``arm`` at 0 episodes, share one; a training of E episodes goes on from the sweep's
+training of the next fewer episodes with the same key, which gives the same agent,
+``sim/train.py``). :attr:`Sweep.digest` identifies the sweep's content (not its
+comments or description) and the files it names.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from firmware.config import AgentConfig, config_from_dict, load_config, show_value
+from firmware.modules import MBA
+from hdl.contract.errors import MbaError
+from ..cosim.backends import BACKENDS
+from ..evaluate import Protocol, policy_decoder
+from ..maps import FAMILIES
+from ..world.errors import WorldError
+from ..world.scenario import builtin_names, load_scenario
+
+__all__ = ["Sweep", "ScenarioEntry", "Run", "Training", "load_sweep", "parse_sweep",
+           "SWEEP_KEYS", "POINT_SECTIONS"]
+
+#: Keys of the [sweep] table and what each takes.
+SWEEP_KEYS = {
+    "description": "a string",
+    "seeds": "an integer 1..10000 (seeds 0..N-1) or a list of distinct integers >= 0",
+    "starts": "an integer 1..10000",
+    "policies": "a list of arm, untrained, grid:G, reference",
+    "backends": f"a list of {', '.join(BACKENDS)}",
+    "learning": "a list of true (learning on) and false (off)",
+    "config": "a path to an agent configuration file (.toml)",
+}
+PROTOCOL_KEYS = {"start_jitter": "[cm, degrees], both >= 0",
+                 "noise_sigma": "a number >= 0 (cm)", "dropout": "a number in [0, 1)"}
+SCENARIO_KEYS = ("name", "file", "family", "train_maps", "test_maps", "episodes", "starts")
+#: Sections of the agent configuration a point may set (``episodes`` besides).
+POINT_SECTIONS = ("senses", "learning", "modules")
+#: Most seeds, starts, maps of a family or grid points a sweep may name, and most runs.
+MAX_COUNT = 10_000
+MAX_RUNS = 1_000_000
+MAX_EPISODES = 1_000_000
+#: Policies without a decoder (the oracle); the fixed grids have no RTL either: both
+#: run on the model backend only, whatever ``backends`` says.
+MODEL_ONLY = ("reference",)
+
+
+def _is_int(v, low=0):
+    return isinstance(v, int) and not isinstance(v, bool) and v >= low
+
+
+@dataclass(frozen=True)
+class ScenarioEntry:
+    """One ``[[scenario]]`` table.
+
+    Attributes
+    ----------
+    id : str
+        Its name in run ids and tables (the built-in's name, the file's stem, the family).
+    kind : {"builtin", "file", "family"}
+    spec : str
+        The built-in name, the resolved file path, or the family.
+    episodes : int
+        Training episodes (a point's ``episodes`` takes precedence).
+    train_maps, test_maps : tuple of int
+        Map seeds of a family (empty otherwise).
+    starts : int or None
+        Protocol starts per evaluation map (default: the sweep's ``starts``; a
+        family's default is 1 per map).
+    sha256 : str
+        The file's content digest (files only).
+    """
+
+    id: str
+    kind: str
+    spec: str
+    episodes: int
+    train_maps: tuple = ()
+    test_maps: tuple = ()
+    starts: int | None = None
+    sha256: str = ""
+
+    def scenario(self):
+        """The scenario (built-in or file); a family has maps instead."""
+        if self.kind == "family":
+            raise MbaError(f"scenario {self.id} is a family of generated maps")
+        return load_scenario(self.spec)
+
+
+@dataclass(frozen=True)
+class Training:
+    """A training a run needs: same key, same agent.
+
+    ``key`` hashes everything the trained agent depends on but the episodes (maps,
+    decoder, configuration, seed, the protocol's worlds); ``episodes`` says how long."""
+
+    key: str
+    episodes: int
+    scenario: ScenarioEntry
+    decoder: str | None
+    point: int
+    seed: int
+
+    @property
+    def id(self):
+        return f"{self.key}-e{self.episodes}"
+
+
+@dataclass(frozen=True)
+class Run:
+    """One run of the sweep: train (or reuse) an agent, evaluate it under the protocol."""
+
+    id: str
+    scenario: ScenarioEntry
+    policy: str
+    backend: str
+    point: int
+    seed: int
+    episodes: int
+    training: Training | None
+
+    def params(self, sweep):
+        """The run's parameters as table columns (the swept ones by their key)."""
+        p = {"run_id": self.id, "scenario": self.scenario.id, "policy": self.policy,
+             "backend": self.backend, "point": self.point, "seed": self.seed,
+             "episodes": self.episodes}
+        for key in sweep.swept:
+            if key != "episodes":
+                p[key] = sweep.points[self.point].get(key, sweep.base_value(key))
+        return p
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A parsed, checked sweep file (module docstring)."""
+
+    source: str
+    description: str
+    seeds: tuple
+    starts: int
+    policies: tuple
+    backends: tuple
+    learning: tuple
+    protocol: Protocol
+    base: dict                    # the base agent configuration, as a dict
+    scenarios: tuple
+    points: tuple                 # one dict of overrides per point
+    configs: tuple = field(repr=False, default=())   # AgentConfig per point
+    swept: tuple = ()             # the keys that vary between points, in file order
+    digest: str = ""
+
+    @property
+    def name(self):
+        return Path(self.source).stem
+
+    def base_value(self, key):
+        if key == "episodes":
+            return None
+        d = self.base
+        for part in key.split("."):
+            if not isinstance(d, dict) or part not in d:
+                return None
+            d = d[part]
+        return d
+
+    def episodes(self, entry, point):
+        return self.points[point].get("episodes", entry.episodes)
+
+    def runs(self):
+        """Every run, in a fixed order: scenario, policy, point, seed, backend."""
+        out = []
+        for sc in self.scenarios:
+            for policy in self.policies:
+                decoder = policy_decoder(policy)
+                backends = ("model",) if (policy in MODEL_ONLY or decoder is not None) \
+                    else self.backends
+                for k in range(len(self.points)):
+                    episodes = self.episodes(sc, k)
+                    for seed in self.seeds:
+                        tr = None
+                        if policy != "reference":
+                            tr = Training(self._train_key(sc, decoder, k, seed),
+                                          0 if policy == "untrained" else episodes,
+                                          sc, decoder, k, seed)
+                        for backend in backends:
+                            rid = (f"{sc.id}.{policy.replace(':', '')}.{backend}.p{k}"
+                                   f".s{seed}")
+                            out.append(Run(rid, sc, policy, backend, k, seed,
+                                           0 if policy in ("untrained", "reference")
+                                           else episodes, tr))
+        return out
+
+    def plan(self):
+        """What the sweep will do, counted: runs, trainings (distinct), training
+        episodes (chained trainings counted once), evaluation episodes, maps."""
+        runs = self.runs()
+        chains = {}
+        for r in runs:
+            if r.training is not None:
+                chains.setdefault(r.training.key, set()).add(r.training.episodes)
+        evals = 0
+        for r in runs:
+            sc = r.scenario
+            starts = sc.starts or (1 if sc.kind == "family" else self.starts)
+            maps = len(sc.test_maps) if sc.kind == "family" else 1
+            evals += starts * maps * (1 if r.policy == "reference" else len(self.learning))
+        maps = {(e.spec, m) for e in self.scenarios if e.kind == "family"
+                for m in e.train_maps + e.test_maps}
+        return {"runs": len(runs), "trainings": sum(len(v) for v in chains.values()),
+                "training_episodes": sum(max(v) for v in chains.values()),
+                "evaluation_episodes": evals, "generated_maps": len(maps)}
+
+    def _train_key(self, sc, decoder, point, seed):
+        p = self.protocol
+        what = {"scenario": [sc.kind, sc.spec if sc.kind != "file" else "", sc.sha256,
+                             list(sc.train_maps)],
+                "decoder": decoder, "config": self.configs[point].to_dict(), "seed": seed,
+                "protocol": [list(p.start_jitter), p.noise_sigma, p.dropout]}
+        return hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:16]
+
+
+# ------------------------------------------------------------------------- reading
+def _canonical(value):
+    """Bytes that identify ``value``: JSON with sorted keys (dates and times as text).
+    (TOML integers of over 4300 digits, which ``str`` refuses, never get here: the
+    reader refuses them.)"""
+    return json.dumps(value, sort_keys=True, default=str).encode()
+
+
+def load_sweep(path):
+    """Read and check a sweep file; returns a :class:`Sweep`."""
+    p = Path(path)
+    if not p.is_file():
+        raise MbaError(f"sweep file {path}: no such file; allowed: a sweep file (.toml, "
+                       "docs/sweeps.md)")
+    try:
+        text = p.read_bytes().decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise MbaError(f"{path}: not a UTF-8 text file (byte {exc.start}); allowed: a TOML "
+                       "sweep file") from None
+    return parse_sweep(text, source=str(path), base_dir=p.resolve().parent)
+
+
+def parse_sweep(text, source="<string>", base_dir="."):
+    """Parse and check sweep TOML ``text``; paths in it are relative to ``base_dir``."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise MbaError(f"{source}: not valid TOML ({exc})") from None
+    except (RecursionError, ValueError):       # ValueError: an integer of 4300+ digits
+        raise MbaError(f"{source}: TOML that this reader cannot take (arrays or tables nested "
+                       "too deeply, or a number too long); allowed: a sweep file "
+                       "(docs/sweeps.md)") from None
+    try:
+        return _Reader(source, Path(base_dir)).sweep(data)
+    except RecursionError:
+        raise MbaError(f"{source}: values nested too deeply; allowed: a sweep file "
+                       "(docs/sweeps.md)") from None
+
+
+class _Reader:
+    def __init__(self, source, base_dir):
+        self.src = source
+        self.base_dir = base_dir
+        self.files = {}                 # path as written -> sha256 (in the digest)
+
+    def error(self, where, value, allowed):
+        return MbaError(f"{self.src}: {where} = {show_value(value)} is not allowed; "
+                        f"allowed: {allowed}")
+
+    def unknown(self, table, data, known):
+        for k in data:
+            if k not in known:
+                raise MbaError(f"{self.src}: unknown key {show_value(k)} in {table}; allowed: "
+                               f"{', '.join(known)}")
+
+    def sweep(self, data):
+        self.unknown("the file", data, ("sweep", "protocol", "scenario", "grid", "point"))
+        sw = data.get("sweep", {})
+        if not isinstance(sw, dict):
+            raise self.error("sweep", sw, "a table [sweep]")
+        self.unknown("[sweep]", sw, tuple(SWEEP_KEYS))
+        desc = sw.get("description", "")
+        if not isinstance(desc, str):
+            raise self.error("[sweep] description", desc, SWEEP_KEYS["description"])
+        seeds = self.seeds(sw.get("seeds", 10))
+        starts = sw.get("starts", 10)
+        if not _is_int(starts, 1) or starts > MAX_COUNT:
+            raise self.error("[sweep] starts", starts, SWEEP_KEYS["starts"])
+        policies = self.names("policies", sw.get("policies", ["arm"]), self.policy)
+        backends = self.names("backends", sw.get("backends", ["model"]),
+                              lambda v: v in BACKENDS)
+        learning = sw.get("learning", [True, False])
+        if not (isinstance(learning, list) and learning and len(set(learning)) == len(learning)
+                and all(isinstance(v, bool) for v in learning)):
+            raise self.error("[sweep] learning", learning, SWEEP_KEYS["learning"])
+        base_cfg = AgentConfig()
+        if "config" in sw:
+            if not isinstance(sw["config"], str):
+                raise self.error("[sweep] config", sw["config"], SWEEP_KEYS["config"])
+            path = self.path(sw["config"], "[sweep] config")
+            base_cfg = load_config(path)
+        protocol = self.protocol(data.get("protocol", {}), len(seeds), starts)
+        scenarios = self.scenarios(data.get("scenario"))
+        points, swept = self.points(data.get("grid", {}), data.get("point", []))
+        base = base_cfg.to_dict()
+        n = len(scenarios) * len(policies) * len(points) * len(seeds) * len(backends)
+        if n > MAX_RUNS:
+            raise MbaError(f"{self.src}: {n} runs (scenarios x policies x points x seeds x "
+                           f"backends); allowed: at most {MAX_RUNS} in one sweep")
+        configs = tuple(self.config(base, pt, k) for k, pt in enumerate(points))
+        canon = {k: v for k, v in data.items()}
+        canon["sweep"] = {k: v for k, v in sw.items() if k != "description"}
+        digest = hashlib.sha256(_canonical({"sweep": canon, "files": self.files})).hexdigest()
+        return Sweep(self.src, desc, seeds, starts, policies, backends, tuple(learning),
+                     protocol, base, scenarios, points, configs, swept, digest[:16])
+
+    def path(self, text, where):
+        p = Path(text)
+        if not p.is_absolute():
+            p = self.base_dir / p
+        if not p.is_file():
+            raise MbaError(f"{self.src}: {where} = {show_value(text)}: no such file (looked "
+                           f"for {p}); allowed: a path relative to the sweep file")
+        self.files[text] = hashlib.sha256(p.read_bytes()).hexdigest()
+        return p
+
+    def seeds(self, v):
+        if _is_int(v, 1) and v <= MAX_COUNT:
+            return tuple(range(v))
+        if isinstance(v, list) and 0 < len(v) <= MAX_COUNT and all(_is_int(s) for s in v) \
+                and len(set(v)) == len(v):
+            return tuple(v)
+        raise self.error("[sweep] seeds", v, SWEEP_KEYS["seeds"])
+
+    @staticmethod
+    def policy(v):
+        try:
+            policy_decoder(v)
+            return True
+        except MbaError:
+            return False
+
+    def names(self, key, v, ok):
+        if not (isinstance(v, list) and v and all(isinstance(x, str) and ok(x) for x in v)
+                and len(set(v)) == len(v)):
+            raise self.error(f"[sweep] {key}", v, SWEEP_KEYS[key] + " (distinct, not empty)")
+        return tuple(v)
+
+    def protocol(self, t, seeds, starts):
+        if not isinstance(t, dict):
+            raise self.error("protocol", t, "a table [protocol]")
+        self.unknown("[protocol]", t, tuple(PROTOCOL_KEYS))
+        kw = {}
+        if "start_jitter" in t:
+            j = t["start_jitter"]
+            if not (isinstance(j, list) and len(j) == 2 and all(
+                    isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+                    and x >= 0 for x in j)):
+                raise self.error("[protocol] start_jitter", j, PROTOCOL_KEYS["start_jitter"])
+            kw["start_jitter"] = (float(j[0]), float(j[1]))
+        for key in ("noise_sigma", "dropout"):
+            if key in t:
+                v = t[key]
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
+                        v >= 0 and (key == "noise_sigma" and math.isfinite(v) or v < 1)):
+                    raise self.error(f"[protocol] {key}", v, PROTOCOL_KEYS[key])
+                kw[key] = float(v)
+        return Protocol(seeds=seeds, starts=starts, **kw)
+
+    def scenarios(self, tables):
+        if not (isinstance(tables, list) and tables and all(isinstance(t, dict) for t in tables)):
+            raise MbaError(f"{self.src}: no [[scenario]] tables; allowed: one or more, each "
+                           "with name, file or family, and episodes")
+        out = []
+        for i, t in enumerate(tables):
+            where = f"[[scenario]] number {i + 1}"
+            self.unknown(where, t, SCENARIO_KEYS)
+            kinds = [k for k in ("name", "file", "family") if k in t]
+            if len(kinds) != 1:
+                raise MbaError(f"{self.src}: {where} names {' and '.join(kinds) or 'nothing'}; "
+                               "allowed: exactly one of name (a built-in), file, family")
+            kind = kinds[0]
+            v = t[kind]
+            ep = t.get("episodes")
+            if not _is_int(ep) or ep > MAX_EPISODES:
+                raise self.error(f"{where} episodes", ep,
+                                 f"an integer 0..{MAX_EPISODES} (training episodes)")
+            starts = t.get("starts")
+            if starts is not None and (not _is_int(starts, 1) or starts > MAX_COUNT):
+                raise self.error(f"{where} starts", starts, f"an integer 1..{MAX_COUNT}")
+            if kind != "family" and ("train_maps" in t or "test_maps" in t):
+                raise MbaError(f"{self.src}: {where}: train_maps and test_maps belong to a "
+                               "family of generated maps; allowed here: name or file, "
+                               "episodes, starts")
+            if kind == "name":
+                if v not in builtin_names():
+                    raise self.error(f"{where} name", v,
+                                     f"a built-in: {', '.join(builtin_names())}")
+                load_scenario(v)
+                out.append(ScenarioEntry(v, "builtin", v, ep, starts=starts))
+            elif kind == "file":
+                if not isinstance(v, str):
+                    raise self.error(f"{where} file", v, "a path to a scenario file (.toml)")
+                path = self.path(v, f"{where} file")
+                try:
+                    load_scenario(path)
+                except WorldError as exc:
+                    raise MbaError(f"{self.src}: {where} file: {exc}") from None
+                out.append(ScenarioEntry(path.stem, "file", str(path), ep, starts=starts,
+                                         sha256=self.files[v]))
+            else:
+                if v not in FAMILIES:
+                    raise self.error(f"{where} family", v, ", ".join(FAMILIES))
+                tr = self.maps(f"{where} train_maps", t.get("train_maps"))
+                te = self.maps(f"{where} test_maps", t.get("test_maps"))
+                if set(tr) & set(te):
+                    raise MbaError(f"{self.src}: {where}: train_maps and test_maps overlap "
+                                   f"(seeds {sorted(set(tr) & set(te))[:5]}); allowed: "
+                                   "disjoint ranges, so the test maps are unseen")
+                out.append(ScenarioEntry(v, "family", v, ep, tr, te, starts))
+        ids = [e.id for e in out]
+        dup = sorted({i for i in ids if ids.count(i) > 1})
+        if dup:
+            raise MbaError(f"{self.src}: scenario {dup[0]} is named twice; allowed: each "
+                           "scenario once")
+        return tuple(out)
+
+    def maps(self, where, v):
+        if isinstance(v, list) and len(v) == 2 and all(_is_int(x) for x in v) and \
+                v[0] < v[1] <= v[0] + MAX_COUNT and v[1] < 2 ** 63:
+            return tuple(range(v[0], v[1]))
+        raise self.error(where, v, f"[first, end]: map seeds first..end-1, 0 <= first < end, "
+                                   f"at most {MAX_COUNT} maps")
+
+    def points(self, grid, listed):
+        if not isinstance(grid, dict):
+            raise self.error("grid", grid, "a table [grid] of key = [values]")
+        if not (isinstance(listed, list) and all(isinstance(p, dict) for p in listed)):
+            raise self.error("point", listed, "tables [[point]] of key = value")
+        for key, values in grid.items():
+            self.point_key(f"[grid] {show_value(key)}", key)
+            if not (isinstance(values, list) and values):
+                raise self.error(f"[grid] {key}", values, "a list of one or more values")
+            if len({json.dumps(v, sort_keys=True, default=str) for v in values}) != len(values):
+                raise self.error(f"[grid] {key}", values, "distinct values")
+        size = math.prod(len(v) for v in grid.values()) + len(listed)
+        if size > MAX_COUNT:
+            raise MbaError(f"{self.src}: {size} points in [grid] and [[point]]; allowed: at most "
+                           f"{MAX_COUNT}")
+        combos = [dict(zip(grid, vals)) for vals in itertools.product(*grid.values())] \
+            if grid else []
+        for i, pt in enumerate(listed):
+            for key in pt:
+                self.point_key(f"[[point]] number {i + 1} {show_value(key)}", key)
+        points = combos + [dict(p) for p in listed]
+        if not points:
+            points = [{}]
+        canon = [json.dumps(p, sort_keys=True, default=str) for p in points]
+        for i, c in enumerate(canon):
+            if canon.index(c) != i:
+                raise MbaError(f"{self.src}: point {i} repeats point {canon.index(c)} "
+                               f"({c}); allowed: distinct points")
+        keys = []
+        for p in points:
+            keys += [k for k in p if k not in keys]
+        swept = tuple(k for k in keys
+                      if len({json.dumps(p.get(k), sort_keys=True, default=str) for p in points}) > 1
+                      or any(k not in p for p in points))
+        return tuple(points), swept
+
+    def point_key(self, where, key):
+        head = key.split(".")[0]
+        if key == "episodes":
+            return
+        if head not in POINT_SECTIONS or len(key.split(".")) not in (2, 3) or \
+                (head == "modules") != (len(key.split(".")) == 3):
+            raise MbaError(f"{self.src}: {where}: unknown key; allowed: episodes, senses.KEY, "
+                           "learning.KEY, modules.NAME.KEY (firmware/config.py)")
+
+    def config(self, base, point, k):
+        d = json.loads(json.dumps(base))             # a deep copy
+        for key, value in point.items():
+            if key == "episodes":
+                if not _is_int(value) or value > MAX_EPISODES:
+                    raise self.error(f"point {k} episodes", value, f"an integer 0..{MAX_EPISODES}")
+                continue
+            parts = key.split(".")
+            t = d
+            for part in parts[:-1]:
+                t = t.setdefault(part, {})
+                if not isinstance(t, dict):
+                    raise MbaError(f"{self.src}: point {k}: {key} is not a table's key")
+            t[parts[-1]] = value
+        source = f"{self.src} point {k} {json.dumps(point, default=str)}"
+        cfg = config_from_dict(d, source=source)
+        names = [m.name for m in MBA]
+        for name in cfg.modules:
+            if name not in names:
+                raise MbaError(f"{source}: [modules.{name}] is not a module of the agent; "
+                               f"allowed: {', '.join(names)}")
+        for k2, m in enumerate(MBA):            # every module's keys resolve
+            cfg.module(m.name, m.dims, m.ranges, k2)
+        return cfg
