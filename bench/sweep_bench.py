@@ -34,12 +34,11 @@ def empty_run(run, checkpoint, scenarios, protocol, learning, starts, build_root
 
 def scaling(args):
     sweep = load_sweep(args.sweep)
-    text = Path(args.sweep).read_text()
     walls = {}
     with tempfile.TemporaryDirectory(prefix="mba-scaling-") as tmp:
         for w in args.workers:
             t0 = time.perf_counter()
-            res = run_sweep(sweep, Path(tmp) / f"w{w}", text=text, workers=w, progress=False,
+            res = run_sweep(sweep, Path(tmp) / f"w{w}", workers=w, progress=False,
                             log=lambda m: None)
             walls[w] = time.perf_counter() - t0
             print(f"{sweep.name}: {len(res.done)} runs with {w} worker(s): {walls[w]:.0f} s",
@@ -70,7 +69,7 @@ def overhead(args):
     for w in args.workers:
         with tempfile.TemporaryDirectory(prefix="mba-overhead-") as tmp:
             t0 = time.perf_counter()
-            res = run_sweep(sweep, Path(tmp) / "out", text=text, workers=w, progress=False,
+            res = run_sweep(sweep, Path(tmp) / "out", workers=w, progress=False,
                             evaluate=empty_run, log=lambda m: None)
             wall = time.perf_counter() - t0
         run_s = res.seconds - res.cluster_s

@@ -196,8 +196,7 @@ def cmd_sweep(args):
             print(f"{key.replace('_', ' '):20s} {value}")
         return 0
     out = args.out or str(Path("runs") / "sweeps" / Path(args.sweep).stem)
-    res = run_sweep(sweep, out, text=Path(args.sweep).read_text(encoding="utf-8-sig"),
-                    scheduler=args.scheduler, workers=args.workers,
+    res = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers,
                     progress=False if args.no_progress else None)
     return 1 if res.failed else 0
 

@@ -13,7 +13,10 @@ the sweeps (:class:`Protocol`):
 - exploration **off** (only the tie-breaking noise), and each start run twice from the
   same trained state: learning on (the paper's robot kept learning) and learning off
   (the frozen policy). Every start begins from the trained state, so the 10 starts of
-  a seed are independent.
+  a seed are independent;
+- the evaluation on the golden model, or on the coprocessor's RTL under Icarus or
+  Verilator (:func:`evaluate_starts`), where every episode's decoder trace digest must
+  equal the model's.
 
 Policies (:data:`POLICIES`): ``arm`` (the agent, trained), ``untrained`` (the same
 agent before any training), ``grid:G`` (the same critic-actor with the fixed-grid

@@ -15,6 +15,8 @@ default and the only one the RTL has) and ``"grid:G"``, the fixed partition of
 :class:`~hdl.contract.grid.FixedGridDecoder` with G regions per input (a baseline).
 """
 
+import re
+
 from firmware.agent import Agent, check_declarations
 from firmware.config import AgentConfig
 from firmware.driver import run_ops
@@ -35,10 +37,10 @@ def parse_decoder(spec):
     if spec in (None, "arm"):
         return None
     head, _, tail = str(spec).partition(":")
-    if head == "grid" and tail.isdigit() and int(tail) >= 1:
+    if head == "grid" and re.fullmatch(r"[1-9][0-9]{0,5}", tail):    # one spelling each
         return int(tail)
     raise MbaError(f"decoder {spec!r} is not allowed; allowed: arm, grid:G (G regions per "
-                   "input, an integer >= 1)")
+                   "input, an integer >= 1 written without leading zeros)")
 
 
 def grid_config(config, cells, modules=MBA):

@@ -29,6 +29,7 @@ order; timings are kept apart (``run.json``).
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import sys
@@ -42,10 +43,10 @@ from hdl.contract.fileio import atomic_write_text
 from ..evaluate import (evaluate_reference, evaluate_starts, neurons_by_module, records_csv,
                         train_agent)
 from ..maps import generate_feasible
-from .report import write_report
+from .report import run_done, write_report
 
 __all__ = ["run_sweep", "evaluate_run", "train_run", "make_map", "SweepResult",
-           "run_dir_done"]
+           "code_digest"]
 
 SWEEP_JSON = "sweep.json"
 
@@ -100,13 +101,20 @@ def evaluate_run(run, checkpoint, scenarios, protocol, learning, starts, build_r
 
 
 # ---------------------------------------------------------------------------- files
-def run_dir_done(out, run_id):
-    """Whether run ``run_id``'s outputs in ``out`` are complete."""
-    d = Path(out) / run_id
-    return (d / "run.json").is_file() and (d / "records.csv").is_file()
+def code_digest():
+    """A digest of this package's source (``hdl``, ``firmware``, ``sim``): the code a
+    sweep's results were made with."""
+    h = hashlib.sha256()
+    root = Path(__file__).resolve().parents[2]
+    for pkg in ("hdl", "firmware", "sim"):
+        for f in sorted((root / pkg).rglob("*.py")):
+            h.update(str(f.relative_to(root)).encode() + b"\0" + f.read_bytes())
+    return h.hexdigest()[:16]
 
 
-def _prepare(out, sweep, text):
+def _check_dir(out, sweep):
+    """Whether ``out`` may take ``sweep``'s results (nothing is written): ``None`` for
+    a new or empty directory, else what its ``sweep.json`` holds."""
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise MbaError(f"--out {out} is a file; allowed: a directory (new, or one of this "
@@ -116,21 +124,27 @@ def _prepare(out, sweep, text):
         try:
             held = json.loads(marker.read_text())
             digest = held["digest"]
-        except (ValueError, KeyError, TypeError, UnicodeDecodeError):
+        except (OSError, ValueError, KeyError, TypeError, UnicodeDecodeError):
             raise MbaError(f"--out {out}: {SWEEP_JSON} there is unreadable; allowed: a "
                            "directory written by mba sweep, or a new one") from None
         if digest != sweep.digest:
             raise MbaError(f"--out {out} holds the results of sweep {digest} "
                            f"({held.get('source', '?')}), not of this one ({sweep.digest}, "
                            f"{sweep.source}); allowed: that same sweep, or a new directory")
-        return
+        return held
     if out.is_dir() and any(out.iterdir()):
         raise MbaError(f"--out {out} is not empty and holds no {SWEEP_JSON}; allowed: a new "
                        "or empty directory, or one of this same sweep")
-    atomic_write_text(out / "sweep.toml", text)
-    atomic_write_text(marker, json.dumps({"digest": sweep.digest, "source": sweep.source,
-                                          "description": sweep.description,
-                                          "runs": len(sweep.runs())}, indent=1) + "\n")
+    return None
+
+
+def _mark(out, sweep, code):
+    """Claim ``out`` for ``sweep``: ``sweep.json`` first, then the file's text."""
+    out = Path(out)
+    atomic_write_text(out / SWEEP_JSON, json.dumps({
+        "digest": sweep.digest, "source": sweep.source, "description": sweep.description,
+        "runs": len(sweep.runs()), "code": code}, indent=1) + "\n")
+    atomic_write_text(out / "sweep.toml", sweep.text)
 
 
 class SweepResult:
@@ -157,7 +171,7 @@ def _client(scheduler, workers):
     if scheduler is not None:
         try:
             return Client(scheduler, timeout="20s"), None
-        except OSError as exc:
+        except (OSError, ValueError, TypeError) as exc:
             raise MbaError(f"--scheduler {scheduler}: cannot connect ({exc}); allowed: the "
                            "address of a running dask scheduler, e.g. tcp://host:8786") from None
     # No dashboard; the scheduler's HTTP routes on a free port (not 8787, which another
@@ -168,7 +182,7 @@ def _client(scheduler, workers):
     return Client(cluster), cluster
 
 
-def run_sweep(sweep, out, *, text="", scheduler=None, workers=None, progress=None,
+def run_sweep(sweep, out, *, scheduler=None, workers=None, progress=None,
               evaluate=evaluate_run, log=None):
     """Run every incomplete run of ``sweep``, writing into ``out`` (module docstring).
 
@@ -176,8 +190,6 @@ def run_sweep(sweep, out, *, text="", scheduler=None, workers=None, progress=Non
     ----------
     sweep : Sweep
     out : path
-    text : str
-        The sweep file's text (kept in ``out/sweep.toml``).
     scheduler : str, optional
         A Dask scheduler's address; default a LocalCluster of ``workers`` processes
         (default: the machine's cores).
@@ -196,9 +208,13 @@ def run_sweep(sweep, out, *, text="", scheduler=None, workers=None, progress=Non
                                 or workers < 1):
         raise MbaError(f"--workers {workers!r} is not allowed; allowed: an integer >= 1")
     workers = workers or os.cpu_count() or 1
-    _prepare(out, sweep, text)
+    held = _check_dir(out, sweep)
+    code = code_digest()
+    if held is not None and held.get("code") not in (None, code):
+        log(f"warning: the runs in {out} so far were made by other code ({held['code']}); "
+            f"the rest will be made by this code ({code})")
     runs = sweep.runs()
-    skipped = [r.id for r in runs if run_dir_done(out, r.id)]
+    skipped = [r.id for r in runs if run_done(out, r.id)]
     todo = [r for r in runs if r.id not in set(skipped)]
     result = SweepResult(runs, skipped)
     where = scheduler or f"a local cluster of {workers} worker{'s' * (workers > 1)}"
@@ -207,11 +223,18 @@ def run_sweep(sweep, out, *, text="", scheduler=None, workers=None, progress=Non
     t0 = time.perf_counter()
     try:
         if todo:
-            _run(sweep, out, todo, result, scheduler, workers, progress, evaluate, log, t0)
+            client, cluster = _client(scheduler, workers)
+            result.cluster_s = time.perf_counter() - t0
+            if held is None:
+                _mark(out, sweep, code)
+            _run(sweep, out, todo, result, client, cluster, progress, evaluate, log)
+        elif held is None:
+            _mark(out, sweep, code)
     except KeyboardInterrupt:
         result.seconds = time.perf_counter() - t0
         log(f"interrupted: {result.line()}; run the same command again to finish")
-        write_report(out, sweep)
+        if (out / SWEEP_JSON).is_file():
+            write_report(out, sweep)
         raise
     result.seconds = time.perf_counter() - t0
     write_report(out, sweep)
@@ -219,10 +242,8 @@ def run_sweep(sweep, out, *, text="", scheduler=None, workers=None, progress=Non
     return result
 
 
-def _run(sweep, out, todo, result, scheduler, workers, progress, evaluate, log, t0):
+def _run(sweep, out, todo, result, client, cluster, progress, evaluate, log):
     from distributed import as_completed
-    client, cluster = _client(scheduler, workers)
-    result.cluster_s = time.perf_counter() - t0
     try:
         graph = _Graph(sweep, out, client)
         futures = {}
@@ -278,11 +299,7 @@ class _Graph:
         self.trainings = {}         # future -> (Training, previous id)
         self.seconds = {}           # training id -> cumulative training seconds
         self.scenarios = {}
-        self.chains = {}
-        for run in sweep.runs():
-            t = run.training
-            if t is not None:
-                self.chains.setdefault(t.key, set()).add(t.episodes)
+        self.chains = sweep.chains()
 
     def _map(self, family, seed):
         key = (family, seed)
@@ -347,12 +364,12 @@ class _Graph:
 
     def run(self, run, evaluate):
         sc = run.scenario
-        starts = sc.starts or (1 if sc.kind == "family" else self.sweep.starts)
+        starts = self.sweep.starts_of(sc)
         ck = None if run.training is None else self.node(run.training)
         spec = {"id": run.id, "policy": run.policy, "backend": run.backend, "seed": run.seed}
         return self.client.submit(evaluate, spec, ck, self._scenarios(sc, "test"),
                                   self.sweep.protocol, list(self.sweep.learning), starts,
-                                  key=f"run-{run.id}", retries=0)
+                                  key=f"run-{self.sweep.digest}-{run.id}", retries=0)
 
 
 def _write_run(out, sweep, run, res, train_s):

@@ -28,9 +28,9 @@ import statistics
 from pathlib import Path
 
 from hdl.contract.fileio import atomic_write_bytes, atomic_write_text
-from ..evaluate import RECORD_FIELDS, aggregate
+from ..evaluate import aggregate
 
-__all__ = ["write_report", "read_runs", "run_rows", "point_rows", "plots"]
+__all__ = ["write_report", "read_runs", "run_rows", "point_rows", "plots", "run_done"]
 
 
 def _bool(text):
@@ -51,13 +51,19 @@ def _read_records(path):
     return out
 
 
+def run_done(out, run_id):
+    """Whether run ``run_id``'s outputs in ``out`` are complete."""
+    d = Path(out) / run_id
+    return (d / "run.json").is_file() and (d / "records.csv").is_file()
+
+
 def read_runs(out, sweep):
     """``(run, info, records or None, error or None)`` for every run of ``sweep`` that
     has outputs in ``out``."""
     rows = []
     for run in sweep.runs():
         d = Path(out) / run.id
-        if (d / "run.json").is_file() and (d / "records.csv").is_file():
+        if run_done(out, run.id):
             rows.append((run, json.loads((d / "run.json").read_text()),
                          _read_records(d / "records.csv"), None))
         elif (d / "failed.json").is_file():
@@ -166,8 +172,10 @@ def episode_rows(rows, sweep):
         if err is not None:
             continue
         p = run.params(sweep)
-        extra = {k: v for k, v in p.items() if k not in RECORD_FIELDS}
-        out += [{**extra, **r} for r in recs]
+        # the record's scenario is the map's own name (a family's map, a file's name)
+        out += [{**p, "map": r["scenario"], **{k: v for k, v in r.items()
+                                               if k not in p and k != "scenario"}}
+                for r in recs]
     return out
 
 
@@ -325,6 +333,13 @@ def plots(points, sweep):
             by = {}
             for r in rows:
                 by.setdefault(_value(r, key), []).append(r)
+            if pol == "reference" or set(by) == {""}:   # no parameter: a level line
+                col = scen.index(sc)
+                axes[0][col].axhline(_pool(rows)[0], ls="--", color="grey", lw=1,
+                                     label=f"{pol} (any {key})")
+                axes[1][col].axhline(sum(r["bumps"] * r["runs"] for r in rows)
+                                     / sum(r["runs"] for r in rows), ls="--", color="grey", lw=1)
+                continue
             xs = _sorted(by)
             numeric = all(_is_number(x) for x in xs)
             xv = [float(x) for x in xs] if numeric else xs
@@ -355,6 +370,10 @@ def plots(points, sweep):
     for i, k1 in enumerate(keys):
         for k2 in keys[i + 1:]:
             for pol in dict.fromkeys(r["policy"] for r in points):
+                sel = [r for r in points if r["policy"] == pol]
+                if pol == "reference" or all(_value(r, k1) == "" or _value(r, k2) == ""
+                                             for r in sel):
+                    continue                        # the two keys do not matter to it
                 out[f"heatmap-{_file(k1)}-{_file(k2)}-{_file(pol)}.png"] = _heatmap(
                     [r for r in points if r["policy"] == pol], k1, k2, pol, sweep, plt)
     return out
@@ -369,7 +388,7 @@ def _heatmap(points, k1, k2, pol, sweep, plt):
     scen = list(dict.fromkeys(r["scenario"] for r in points))
     modes = list(sweep.learning)
     fig, axes = plt.subplots(len(scen), len(modes), figsize=(4.5 * len(modes), 3.6 * len(scen)),
-                             squeeze=False)
+                             squeeze=False, layout="constrained")
     for a, sc in enumerate(scen):
         for b, learn in enumerate(modes):
             sel = [r for r in points if r["scenario"] == sc and r["learning"] == learn]

@@ -5,9 +5,9 @@ A sweep file is TOML (``docs/sweeps.md``; ``sweeps/*.toml`` are examples)::
     [sweep]
     description = "..."
     seeds = 10                    # training seeds 0..9, or a list: [0, 4, 7]
-    starts = 10                   # protocol starts per trained agent (per map of a family)
+    starts = 10                   # protocol starts per trained agent (per test map of a family)
     policies = ["arm"]            # arm, untrained, grid:G, reference
-    backends = ["model"]          # model, amaranth, icarus, verilator (evaluation)
+    backends = ["model"]          # model, icarus, verilator: where the evaluation runs
     learning = [true, false]      # evaluate with learning on, off, or both
     config = "agent.toml"         # base agent configuration (default: built in)
 
@@ -54,13 +54,13 @@ import itertools
 import json
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from firmware.config import AgentConfig, config_from_dict, load_config, show_value
 from firmware.modules import MBA
 from hdl.contract.errors import MbaError
-from ..cosim.backends import BACKENDS
+from ..cosim.backends import grid_config, parse_decoder
 from ..evaluate import Protocol, policy_decoder
 from ..maps import FAMILIES
 from ..world.errors import WorldError
@@ -69,13 +69,17 @@ from ..world.scenario import builtin_names, load_scenario
 __all__ = ["Sweep", "ScenarioEntry", "Run", "Training", "load_sweep", "parse_sweep",
            "SWEEP_KEYS", "POINT_SECTIONS"]
 
+#: Where a run's evaluation may go: the model here, or the RTL under cocotb in
+#: lockstep with it (``sim.evaluate.evaluate_starts``; the Amaranth simulator, too slow
+#: for whole episodes by the hundred, is left to ``mba run``).
+SWEEP_BACKENDS = ("model", "icarus", "verilator")
 #: Keys of the [sweep] table and what each takes.
 SWEEP_KEYS = {
     "description": "a string",
-    "seeds": "an integer 1..10000 (seeds 0..N-1) or a list of distinct integers >= 0",
+    "seeds": "an integer 1..10000 (seeds 0..N-1) or a list of distinct integers 0..2**63-1",
     "starts": "an integer 1..10000",
     "policies": "a list of arm, untrained, grid:G, reference",
-    "backends": f"a list of {', '.join(BACKENDS)}",
+    "backends": "a list of model, icarus, verilator",
     "learning": "a list of true (learning on) and false (off)",
     "config": "a path to an agent configuration file (.toml)",
 }
@@ -113,8 +117,8 @@ class ScenarioEntry:
     train_maps, test_maps : tuple of int
         Map seeds of a family (empty otherwise).
     starts : int or None
-        Protocol starts per evaluation map (default: the sweep's ``starts``; a
-        family's default is 1 per map).
+        Protocol starts per evaluation scenario, per test map of a family (default:
+        the sweep's ``starts``).
     sha256 : str
         The file's content digest (files only).
     """
@@ -129,9 +133,7 @@ class ScenarioEntry:
     sha256: str = ""
 
     def scenario(self):
-        """The scenario (built-in or file); a family has maps instead."""
-        if self.kind == "family":
-            raise MbaError(f"scenario {self.id} is a family of generated maps")
+        """The scenario of a built-in or file entry (a family has maps instead)."""
         return load_scenario(self.spec)
 
 
@@ -156,7 +158,12 @@ class Training:
 
 @dataclass(frozen=True)
 class Run:
-    """One run of the sweep: train (or reuse) an agent, evaluate it under the protocol."""
+    """One run of the sweep: train (or reuse) an agent, evaluate it under the protocol.
+
+    ``points`` are the grid points the run stands for: runs that would give the same
+    records (same scenario, policy, backend, seed and trained agent: the oracle at
+    every point, the untrained agent at every ``episodes``) are one run, listed under
+    the first of them (``point``)."""
 
     id: str
     scenario: ScenarioEntry
@@ -166,15 +173,19 @@ class Run:
     seed: int
     episodes: int
     training: Training | None
+    points: tuple = ()
 
     def params(self, sweep):
-        """The run's parameters as table columns (the swept ones by their key)."""
+        """The run's parameters as table columns: the swept keys by name, each with
+        its value at the run's points ("" where they differ: the key does not matter
+        to this run)."""
         p = {"run_id": self.id, "scenario": self.scenario.id, "policy": self.policy,
              "backend": self.backend, "point": self.point, "seed": self.seed,
              "episodes": self.episodes}
         for key in sweep.swept:
             if key != "episodes":
-                p[key] = sweep.points[self.point].get(key, sweep.base_value(key))
+                vals = {json.dumps(sweep.value(key, k), default=str) for k in self.points}
+                p[key] = sweep.value(key, self.point) if len(vals) == 1 else ""
         return p
 
 
@@ -196,16 +207,26 @@ class Sweep:
     configs: tuple = field(repr=False, default=())   # AgentConfig per point
     swept: tuple = ()             # the keys that vary between points, in file order
     digest: str = ""
+    text: str = field(repr=False, default="")        # the file as read
 
     @property
     def name(self):
         return Path(self.source).stem
 
-    def base_value(self, key):
+    def value(self, key, point):
+        """The value of configuration path ``key`` at ``point`` (set there, or the
+        base configuration's; a module's key falls back to the [learning] value)."""
+        if key in self.points[point]:
+            return self.points[point][key]
         if key == "episodes":
             return None
-        d = self.base
-        for part in key.split("."):
+        parts = key.split(".")
+        cfg = self.configs[point]
+        if parts[0] == "modules":
+            return cfg.module_keys(parts[1]).get(parts[2], cfg.modules.get(parts[1], {})
+                                                 .get(parts[2]))
+        d = cfg.to_dict()
+        for part in parts:
             if not isinstance(d, dict) or part not in d:
                 return None
             d = d[part]
@@ -214,9 +235,13 @@ class Sweep:
     def episodes(self, entry, point):
         return self.points[point].get("episodes", entry.episodes)
 
+    def starts_of(self, entry):
+        """Protocol starts per evaluation scenario (per test map of a family)."""
+        return entry.starts or self.starts
+
     def runs(self):
         """Every run, in a fixed order: scenario, policy, point, seed, backend."""
-        out = []
+        out, same = [], {}
         for sc in self.scenarios:
             for policy in self.policies:
                 decoder = policy_decoder(policy)
@@ -231,27 +256,37 @@ class Sweep:
                                           0 if policy == "untrained" else episodes,
                                           sc, decoder, k, seed)
                         for backend in backends:
+                            ident = (sc.id, policy, backend, seed, tr and tr.id)
+                            if ident in same:
+                                same[ident].append(k)
+                                continue
+                            same[ident] = [k]
                             rid = (f"{sc.id}.{policy.replace(':', '')}.{backend}.p{k}"
                                    f".s{seed}")
-                            out.append(Run(rid, sc, policy, backend, k, seed,
-                                           0 if policy in ("untrained", "reference")
-                                           else episodes, tr))
-        return out
+                            out.append((ident, Run(rid, sc, policy, backend, k, seed,
+                                                   0 if policy in ("untrained", "reference")
+                                                   else episodes, tr)))
+        return [replace(r, points=tuple(same[ident])) for ident, r in out]
+
+    def chains(self, runs=None):
+        """Training key -> the episode counts the sweep trains it to."""
+        chains = {}
+        for r in runs if runs is not None else self.runs():
+            if r.training is not None:
+                chains.setdefault(r.training.key, set()).add(r.training.episodes)
+        return chains
 
     def plan(self):
         """What the sweep will do, counted: runs, trainings (distinct), training
         episodes (chained trainings counted once), evaluation episodes, maps."""
         runs = self.runs()
-        chains = {}
-        for r in runs:
-            if r.training is not None:
-                chains.setdefault(r.training.key, set()).add(r.training.episodes)
+        chains = self.chains(runs)
         evals = 0
         for r in runs:
             sc = r.scenario
-            starts = sc.starts or (1 if sc.kind == "family" else self.starts)
             maps = len(sc.test_maps) if sc.kind == "family" else 1
-            evals += starts * maps * (1 if r.policy == "reference" else len(self.learning))
+            evals += self.starts_of(sc) * maps * (1 if r.policy == "reference"
+                                                  else len(self.learning))
         maps = {(e.spec, m) for e in self.scenarios if e.kind == "family"
                 for m in e.train_maps + e.test_maps}
         return {"runs": len(runs), "trainings": sum(len(v) for v in chains.values()),
@@ -268,6 +303,18 @@ class Sweep:
 
 
 # ------------------------------------------------------------------------- reading
+def _check_modules(cfg, source):
+    """Every ``[modules.NAME]`` of ``cfg`` names a module of the agent, and each
+    module's decoder shape and ranges resolve."""
+    names = [m.name for m in MBA]
+    for name in cfg.modules:
+        if name not in names:
+            raise MbaError(f"{source}: [modules.{name}] is not a module of the agent; "
+                           f"allowed: {', '.join(names)}")
+    for k, m in enumerate(MBA):
+        cfg.module(m.name, m.dims, m.ranges, k)
+
+
 def _canonical(value):
     """Bytes that identify ``value``: JSON with sorted keys (dates and times as text).
     (TOML integers of over 4300 digits, which ``str`` refuses, never get here: the
@@ -300,14 +347,15 @@ def parse_sweep(text, source="<string>", base_dir="."):
                        "too deeply, or a number too long); allowed: a sweep file "
                        "(docs/sweeps.md)") from None
     try:
-        return _Reader(source, Path(base_dir)).sweep(data)
+        return _Reader(source, Path(base_dir), text).sweep(data)
     except RecursionError:
         raise MbaError(f"{source}: values nested too deeply; allowed: a sweep file "
                        "(docs/sweeps.md)") from None
 
 
 class _Reader:
-    def __init__(self, source, base_dir):
+    def __init__(self, source, base_dir, text=""):
+        self.text = text
         self.src = source
         self.base_dir = base_dir
         self.files = {}                 # path as written -> sha256 (in the digest)
@@ -337,7 +385,7 @@ class _Reader:
             raise self.error("[sweep] starts", starts, SWEEP_KEYS["starts"])
         policies = self.names("policies", sw.get("policies", ["arm"]), self.policy)
         backends = self.names("backends", sw.get("backends", ["model"]),
-                              lambda v: v in BACKENDS)
+                              lambda v: v in SWEEP_BACKENDS)
         learning = sw.get("learning", [True, False])
         if not (isinstance(learning, list) and learning and len(set(learning)) == len(learning)
                 and all(isinstance(v, bool) for v in learning)):
@@ -348,6 +396,7 @@ class _Reader:
                 raise self.error("[sweep] config", sw["config"], SWEEP_KEYS["config"])
             path = self.path(sw["config"], "[sweep] config")
             base_cfg = load_config(path)
+            _check_modules(base_cfg, str(path))
         protocol = self.protocol(data.get("protocol", {}), len(seeds), starts)
         scenarios = self.scenarios(data.get("scenario"))
         points, swept = self.points(data.get("grid", {}), data.get("point", []))
@@ -356,12 +405,15 @@ class _Reader:
         if n > MAX_RUNS:
             raise MbaError(f"{self.src}: {n} runs (scenarios x policies x points x seeds x "
                            f"backends); allowed: at most {MAX_RUNS} in one sweep")
-        configs = tuple(self.config(base, pt, k) for k, pt in enumerate(points))
-        canon = {k: v for k, v in data.items()}
+        configs = tuple(self.config(base, pt, k, policies) for k, pt in enumerate(points))
+        canon = {k: v for k, v in data.items() if k not in ("grid", "point")}
         canon["sweep"] = {k: v for k, v in sw.items() if k != "description"}
+        # the points in their order (a grid's keys in the file's order make them)
+        canon["points"] = [list(p.items()) for p in points]
         digest = hashlib.sha256(_canonical({"sweep": canon, "files": self.files})).hexdigest()
         return Sweep(self.src, desc, seeds, starts, policies, backends, tuple(learning),
-                     protocol, base, scenarios, points, configs, swept, digest[:16])
+                     protocol, base, scenarios, points, configs, swept, digest[:16],
+                     self.text)
 
     def path(self, text, where):
         p = Path(text)
@@ -376,8 +428,8 @@ class _Reader:
     def seeds(self, v):
         if _is_int(v, 1) and v <= MAX_COUNT:
             return tuple(range(v))
-        if isinstance(v, list) and 0 < len(v) <= MAX_COUNT and all(_is_int(s) for s in v) \
-                and len(set(v)) == len(v):
+        if isinstance(v, list) and 0 < len(v) <= MAX_COUNT and len(set(v)) == len(v) and \
+                all(_is_int(s) and s < 2 ** 63 for s in v):
             return tuple(v)
         raise self.error("[sweep] seeds", v, SWEEP_KEYS["seeds"])
 
@@ -492,7 +544,7 @@ class _Reader:
                 raise self.error(f"[grid] {key}", values, "a list of one or more values")
             if len({json.dumps(v, sort_keys=True, default=str) for v in values}) != len(values):
                 raise self.error(f"[grid] {key}", values, "distinct values")
-        size = math.prod(len(v) for v in grid.values()) + len(listed)
+        size = (math.prod(len(v) for v in grid.values()) if grid else 0) + len(listed)
         if size > MAX_COUNT:
             raise MbaError(f"{self.src}: {size} points in [grid] and [[point]]; allowed: at most "
                            f"{MAX_COUNT}")
@@ -526,7 +578,7 @@ class _Reader:
             raise MbaError(f"{self.src}: {where}: unknown key; allowed: episodes, senses.KEY, "
                            "learning.KEY, modules.NAME.KEY (firmware/config.py)")
 
-    def config(self, base, point, k):
+    def config(self, base, point, k, policies=()):
         d = json.loads(json.dumps(base))             # a deep copy
         for key, value in point.items():
             if key == "episodes":
@@ -535,18 +587,17 @@ class _Reader:
                 continue
             parts = key.split(".")
             t = d
-            for part in parts[:-1]:
+            for part in parts[:-1]:         # point_key allowed only senses/learning/modules
                 t = t.setdefault(part, {})
-                if not isinstance(t, dict):
-                    raise MbaError(f"{self.src}: point {k}: {key} is not a table's key")
             t[parts[-1]] = value
         source = f"{self.src} point {k} {json.dumps(point, default=str)}"
         cfg = config_from_dict(d, source=source)
-        names = [m.name for m in MBA]
-        for name in cfg.modules:
-            if name not in names:
-                raise MbaError(f"{source}: [modules.{name}] is not a module of the agent; "
-                               f"allowed: {', '.join(names)}")
-        for k2, m in enumerate(MBA):            # every module's keys resolve
-            cfg.module(m.name, m.dims, m.ranges, k2)
+        _check_modules(cfg, source)
+        for policy in policies:                 # a fixed grid resizes every decoder
+            cells = parse_decoder(policy_decoder(policy))
+            if cells is not None:
+                try:
+                    _check_modules(grid_config(cfg, cells), source)
+                except MbaError as exc:
+                    raise MbaError(f"{source}: policy {policy}: {exc}") from None
         return cfg

@@ -57,7 +57,12 @@ BAD = [
     ("[sweep]\nseeds = [1, 1]\n", "[sweep] seeds = [1, 1] is not allowed"),
     ("[sweep]\nstarts = 1.5\n", "[sweep] starts = 1.5 is not allowed"),
     ("[sweep]\npolicies = [\"arm\", \"grid:x\"]\n", "[sweep] policies"),
+    ("[sweep]\npolicies = [\"grid:08\"]\n", "[sweep] policies"),
+    ("[sweep]\nseeds = [18446744073709551616]\n", "[sweep] seeds"),
+    ("[sweep]\npolicies = [\"grid:3\"]\n[[scenario]]\nname = \"open_place\"\nepisodes = 1\n"
+     "[grid]\n\"learning.lanes\" = [4]\n", "policy grid:3"),
     ("[sweep]\nbackends = [\"spice\"]\n", "[sweep] backends"),
+    ("[sweep]\nbackends = [\"amaranth\"]\n", "allowed: a list of model, icarus, verilator"),
     ("[sweep]\nlearning = [\"on\"]\n", "[sweep] learning"),
     ("[sweep]\ncolour = 1\n", "unknown key 'colour' in [sweep]"),
     ("[sweep]\nconfig = \"nope.toml\"\n", "[sweep] config = 'nope.toml': no such file"),
@@ -122,8 +127,9 @@ def test_runs_share_trainings_and_rtl_less_policies_stay_on_the_model(tmp_path):
     runs = s.runs()
     ids = [r.id for r in runs]
     assert len(ids) == len(set(ids))
-    # arm and untrained on both backends; the grid and the oracle on the model only
-    assert len(runs) == 2 * 2 * 3 * (2 + 2 + 1 + 1)
+    # arm and untrained on both backends, the grid on the model only, per point; the
+    # oracle on the model, once for both points
+    assert len(runs) == 2 * 3 * (2 * (2 + 2 + 1) + 1)
     assert {r.backend for r in runs if r.policy in ("grid:4", "reference")} == {"model"}
     by = {(r.scenario.id, r.policy, r.backend, r.point, r.seed): r for r in runs}
     a = by[("open_place", "arm", "model", 1, 2)]
@@ -132,9 +138,39 @@ def test_runs_share_trainings_and_rtl_less_policies_stay_on_the_model(tmp_path):
     assert (u.key, u.episodes) == (a.training.key, 0)          # arm's chain starts there
     g = by[("open_place", "grid:4", "model", 1, 2)].training
     assert g.key != a.training.key
-    assert by[("open_place", "reference", "model", 1, 2)].training is None
+    assert by[("open_place", "reference", "model", 0, 2)].training is None
     assert by[("open_place", "arm", "model", 0, 2)].training.key != a.training.key
     assert s.swept == ("learning.t_min",)
+
+
+def test_runs_that_would_be_equal_are_one(tmp_path):
+    """The oracle ignores every point, the untrained agent the episodes: one run each
+    per scenario and seed, standing for all the points."""
+    s = parse_sweep(SMALL.replace('policies = ["arm"]', 'policies = ["arm", "untrained", '
+                                  '"reference"]').replace('"learning.t_min" = [0.03, 0.05]',
+                                                          '"learning.t_min" = [0.03, 0.05]\n'
+                                                          'episodes = [1, 3]'),
+                    base_dir=tmp_path)
+    runs = s.runs()
+    ref = [r for r in runs if r.policy == "reference"]
+    assert len(ref) == 2 * 3 and all(r.points == (0, 1, 2, 3) for r in ref)
+    unt = [r for r in runs if r.policy == "untrained"]
+    assert len(unt) == 2 * 2 * 3                    # per T_min, not per episodes
+    assert {r.points for r in unt} == {(0, 1), (2, 3)}
+    assert len([r for r in runs if r.policy == "arm"]) == 2 * 4 * 3
+    p = ref[0].params(s)
+    assert p["learning.t_min"] == "" and p["episodes"] == 0
+    assert unt[0].params(s)["learning.t_min"] == 0.03
+
+
+def test_swept_keys_show_their_value_at_every_point(tmp_path):
+    s = parse_sweep(SMALL.replace('[grid]\n"learning.t_min" = [0.03, 0.05]',
+                                  '[[point]]\n"modules.cruise.neurons" = 64\n[[point]]\n'
+                                  '"learning.t_min" = 0.04'), base_dir=tmp_path)
+    assert s.swept == ("modules.cruise.neurons", "learning.t_min")
+    vals = {r.point: r.params(s) for r in s.runs()}
+    assert vals[0]["modules.cruise.neurons"] == 64 and vals[0]["learning.t_min"] == 0.05
+    assert vals[1]["modules.cruise.neurons"] == 128 and vals[1]["learning.t_min"] == 0.04
 
 
 def test_the_digest_is_the_content_not_the_comments(tmp_path):
@@ -142,6 +178,13 @@ def test_the_digest_is_the_content_not_the_comments(tmp_path):
     assert parse_sweep("# a comment\n" + SMALL.replace("CI: two", "two"),
                        base_dir=tmp_path).digest == base
     assert parse_sweep(SMALL.replace("0.05]", "0.06]"), base_dir=tmp_path).digest != base
+    # the grid's keys in another order are other points: another sweep
+    two = SMALL.replace('"learning.t_min" = [0.03, 0.05]',
+                        '"learning.t_min" = [0.03, 0.05]\n"senses.rho1" = [90.0, 110.0]')
+    swapped = SMALL.replace('"learning.t_min" = [0.03, 0.05]',
+                            '"senses.rho1" = [90.0, 110.0]\n"learning.t_min" = [0.03, 0.05]')
+    assert parse_sweep(two, base_dir=tmp_path).digest != \
+        parse_sweep(swapped, base_dir=tmp_path).digest
     sc = tmp_path / "map.toml"
     from sim.world.scenario import load_scenario
     sc.write_text(load_scenario("open_place").to_toml())
@@ -217,7 +260,8 @@ def test_a_rerun_skips_complete_runs_and_another_sweep_is_refused(small_sweep, c
 
 
 def test_records_do_not_depend_on_workers_or_order(small_sweep, tmp_path):
-    """One worker, runs in reverse order of submission's completion: the same bytes."""
+    """One worker (so another order of completion, and every run on one process) against
+    two: the same bytes."""
     path, out = small_sweep
     s = load_sweep(path)
     res = run_sweep(s, tmp_path / "one", workers=1, progress=False, log=lambda m: None)
@@ -285,6 +329,10 @@ def test_an_unreachable_scheduler_is_one_error(tmp_path, capsys):
     assert main(["sweep", str(path), "--out", str(tmp_path / "out"), "--scheduler",
                  "tcp://127.0.0.1:9"]) == 2
     assert "--scheduler tcp://127.0.0.1:9: cannot connect" in capsys.readouterr().err
+    assert main(["sweep", str(path), "--out", str(tmp_path / "out"), "--scheduler",
+                 "tcp://host:notaport"]) == 2
+    assert "--scheduler tcp://host:notaport: cannot connect" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()           # nothing written
 
 
 # ---------------------------------------------------------------- failures, Ctrl-C
@@ -359,3 +407,21 @@ def test_runs_on_verilator_equal_the_model_in_lockstep(tmp_path):
     assert m == v and m.count("\n") == 2
     # one training for both
     assert len(list((tmp_path / "out" / "checkpoints").glob("*.npz"))) == 1
+
+
+def test_two_swept_keys_give_a_heat_map(tmp_path):
+    """The plots of a sweep over two keys, from its points (no runs needed)."""
+    from sim.sweep.report import plots
+    s = parse_sweep(SMALL.replace('"learning.t_min" = [0.03, 0.05]',
+                                  '"learning.t_min" = [0.03, 0.05]\n"learning.lanes" = [1, 4]'),
+                    base_dir=tmp_path)
+    assert s.swept == ("learning.t_min", "learning.lanes")
+    points = [{"scenario": sc, "policy": "arm", "backend": "model", "point": k,
+               "episodes": 2, **s.points[k], "learning": learn, "runs": 6, "reached": k + 2,
+               "bumps": 1.0}
+              for sc in ("open_place", "simple_workspace") for k in range(4)
+              for learn in (True, False)]
+    out = plots(points, s)
+    assert sorted(out) == ["heatmap-learning.t_min-learning.lanes-arm.png",
+                           "success-vs-learning.lanes.png", "success-vs-learning.t_min.png"]
+    assert all(png.startswith(b"\x89PNG") for png in out.values())
