@@ -387,8 +387,9 @@ class _Reader:
         backends = self.names("backends", sw.get("backends", ["model"]),
                               lambda v: v in SWEEP_BACKENDS)
         learning = sw.get("learning", [True, False])
-        if not (isinstance(learning, list) and learning and len(set(learning)) == len(learning)
-                and all(isinstance(v, bool) for v in learning)):
+        if not (isinstance(learning, list) and learning
+                and all(isinstance(v, bool) for v in learning)
+                and len(set(learning)) == len(learning)):
             raise self.error("[sweep] learning", learning, SWEEP_KEYS["learning"])
         base_cfg = AgentConfig()
         if "config" in sw:
@@ -428,8 +429,8 @@ class _Reader:
     def seeds(self, v):
         if _is_int(v, 1) and v <= MAX_COUNT:
             return tuple(range(v))
-        if isinstance(v, list) and 0 < len(v) <= MAX_COUNT and len(set(v)) == len(v) and \
-                all(_is_int(s) and s < 2 ** 63 for s in v):
+        if isinstance(v, list) and 0 < len(v) <= MAX_COUNT and \
+                all(_is_int(s) and s < 2 ** 63 for s in v) and len(set(v)) == len(v):
             return tuple(v)
         raise self.error("[sweep] seeds", v, SWEEP_KEYS["seeds"])
 
