@@ -204,29 +204,32 @@ def evaluate_starts(checkpoint, cases, protocol=Protocol(), *, policy="arm", bac
     if backend != "model" and decoder is not None:
         raise MbaError(f"decoder {decoder!r} exists on the model backend only, not on "
                        f"{backend!r}")
-    worlds = {}
+    worlds = {}                     # one world per scenario object (two maps may share a name)
     out, digests = [], []
+    lockstep = backend != "model"   # the digests are only for the RTL's comparison
     for sc, seed, j, learn in cases:
-        if sc.name not in worlds:
-            worlds[sc.name] = protocol.world(sc)
+        if id(sc) not in worlds:
+            worlds[id(sc)] = protocol.world(sc)
         agent = make_agent("model", checkpoint.config, decoder=decoder)
         restore(agent, checkpoint)
         digest = DecoderDigest()
-        res = run_episode(agent, worlds[sc.name], root=TASK_ROOTS[sc.task], learn=learn,
+        res = run_episode(agent, worlds[id(sc)], root=TASK_ROOTS[sc.task], learn=learn,
                           explore=False, rng=protocol.start_rng(seed, j),
-                          on_step=lambda info, d: digest.add(info.step, d))
+                          on_step=(lambda info, d: digest.add(info.step, d)) if lockstep
+                          else None)
         digests.append(digest.hexdigest())
         out.append(run_record(policy, sc.name, seed, j, learn, res.metrics,
                               sum(res.neurons.values())))
     if backend == "model":
         return out
     from .cosim.episodes_job import run_episodes
-    episodes = [{"scenario": sc.to_dict(), "noise_sigma": protocol.sensors(sc).noise_sigma,
-                 "dropout": protocol.sensors(sc).dropout,
-                 "start_jitter": list(protocol.start_jitter),
-                 "rng": protocol.start_seed(seed, j),
-                 "learn": bool(learn), "root": TASK_ROOTS[sc.task]}
-                for sc, seed, j, learn in cases]
+    episodes = []
+    for sc, seed, j, learn in cases:
+        sens = protocol.sensors(sc)
+        episodes.append({"scenario": sc.to_dict(), "noise_sigma": sens.noise_sigma,
+                         "dropout": sens.dropout, "start_jitter": list(protocol.start_jitter),
+                         "rng": protocol.start_seed(seed, j), "learn": bool(learn),
+                         "root": TASK_ROOTS[sc.task]})
     rtl = run_episodes(backend, checkpoint, episodes, build_root=build_root)
     recs = []
     for k, ((sc, seed, j, learn), got) in enumerate(zip(cases, rtl)):

@@ -35,6 +35,7 @@ import os
 import sys
 import time
 import traceback
+from dataclasses import replace
 from pathlib import Path
 
 from firmware.checkpoint import load_checkpoint, save_checkpoint
@@ -138,12 +139,12 @@ def _check_dir(out, sweep):
     return None
 
 
-def _mark(out, sweep, code):
+def _mark(out, sweep, code, runs):
     """Claim ``out`` for ``sweep``: ``sweep.json`` first, then the file's text."""
     out = Path(out)
     atomic_write_text(out / SWEEP_JSON, json.dumps({
         "digest": sweep.digest, "source": sweep.source, "description": sweep.description,
-        "runs": len(sweep.runs()), "code": code}, indent=1) + "\n")
+        "runs": runs, "code": code}, indent=1) + "\n")
     atomic_write_text(out / "sweep.toml", sweep.text)
 
 
@@ -215,7 +216,8 @@ def run_sweep(sweep, out, *, scheduler=None, workers=None, progress=None,
             f"the rest will be made by this code ({code})")
     runs = sweep.runs()
     skipped = [r.id for r in runs if run_done(out, r.id)]
-    todo = [r for r in runs if r.id not in set(skipped)]
+    done_before = set(skipped)
+    todo = [r for r in runs if r.id not in done_before]
     result = SweepResult(runs, skipped)
     where = scheduler or f"a local cluster of {workers} worker{'s' * (workers > 1)}"
     log(f"sweep {sweep.name} ({sweep.digest}): {len(runs)} runs, {len(skipped)} complete "
@@ -226,10 +228,10 @@ def run_sweep(sweep, out, *, scheduler=None, workers=None, progress=None,
             client, cluster = _client(scheduler, workers)
             result.cluster_s = time.perf_counter() - t0
             if held is None:
-                _mark(out, sweep, code)
-            _run(sweep, out, todo, result, client, cluster, progress, evaluate, log)
+                _mark(out, sweep, code, len(runs))
+            _run(sweep, out, runs, todo, result, client, cluster, progress, evaluate, log)
         elif held is None:
-            _mark(out, sweep, code)
+            _mark(out, sweep, code, len(runs))
     except KeyboardInterrupt:
         result.seconds = time.perf_counter() - t0
         log(f"interrupted: {result.line()}; run the same command again to finish")
@@ -242,10 +244,10 @@ def run_sweep(sweep, out, *, scheduler=None, workers=None, progress=None,
     return result
 
 
-def _run(sweep, out, todo, result, client, cluster, progress, evaluate, log):
+def _run(sweep, out, runs, todo, result, client, cluster, progress, evaluate, log):
     from distributed import as_completed
     try:
-        graph = _Graph(sweep, out, client)
+        graph = _Graph(sweep, out, client, runs)
         futures = {}
         for run in todo:
             futures[graph.run(run, evaluate)] = run
@@ -292,14 +294,14 @@ def _run(sweep, out, todo, result, client, cluster, progress, evaluate, log):
 class _Graph:
     """The sweep's tasks: maps, trainings (shared, chained), runs."""
 
-    def __init__(self, sweep, out, client):
+    def __init__(self, sweep, out, client, runs):
         self.sweep, self.out, self.client = sweep, Path(out), client
         self.maps = {}
         self.nodes = {}             # training id -> future or Checkpoint
         self.trainings = {}         # future -> (Training, previous id)
         self.seconds = {}           # training id -> cumulative training seconds
         self.scenarios = {}
-        self.chains = sweep.chains()
+        self.chains = sweep.chains(runs)
 
     def _map(self, family, seed):
         key = (family, seed)
@@ -336,7 +338,7 @@ class _Graph:
         prev, prev_id, done = None, None, 0
         if shorter:
             done = max(shorter)
-            prev_t = type(t)(t.key, done, t.scenario, t.decoder, t.point, t.seed)
+            prev_t = replace(t, episodes=done)
             prev, prev_id = self.node(prev_t), prev_t.id
         fut = self.client.submit(
             train_run, self._scenarios(t.scenario, "train"), t.episodes - done, t.seed,
