@@ -165,7 +165,10 @@ class SweepResult:
 
 
 # ---------------------------------------------------------------------------- engine
-def _client(scheduler, workers):
+CLUSTER_ATTEMPTS = 3
+
+
+def _client(scheduler, workers, log):
     import logging
 
     from distributed import Client, LocalCluster
@@ -175,12 +178,24 @@ def _client(scheduler, workers):
         except (OSError, ValueError, TypeError) as exc:
             raise MbaError(f"--scheduler {scheduler}: cannot connect ({exc}); allowed: the "
                            "address of a running dask scheduler, e.g. tcp://host:8786") from None
-    # No dashboard; the scheduler's HTTP routes on a free port (not 8787, which another
-    # sweep's cluster may hold).
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.CRITICAL,
-                           scheduler_kwargs={"dashboard_address": ":0"})
-    return Client(cluster), cluster
+    # On a loaded machine distributed can fail to start its IO-loop thread within its own
+    # fixed 10 s (an AssertionError in LoopRunner, seen in CI) or a worker within its
+    # timeout: nothing has run yet, so try again before giving up.
+    for attempt in range(1, CLUSTER_ATTEMPTS + 1):
+        try:
+            # No dashboard; the scheduler's HTTP routes on a free port (not 8787, which
+            # another sweep's cluster may hold).
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=logging.CRITICAL,
+                                   scheduler_kwargs={"dashboard_address": ":0"})
+            return Client(cluster), cluster
+        except Exception as exc:    # noqa: BLE001 - distributed raises several kinds
+            failure = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+            if attempt < CLUSTER_ATTEMPTS:
+                log(f"warning: the local cluster did not start ({failure}); trying again")
+    raise MbaError(f"a local Dask cluster of {workers} workers did not start in "
+                   f"{CLUSTER_ATTEMPTS} attempts (last: {failure}); allowed: fewer --workers, "
+                   "or --scheduler ADDRESS of a running cluster")
 
 
 def run_sweep(sweep, out, *, scheduler=None, workers=None, progress=None,
@@ -225,7 +240,7 @@ def run_sweep(sweep, out, *, scheduler=None, workers=None, progress=None,
     t0 = time.perf_counter()
     try:
         if todo:
-            client, cluster = _client(scheduler, workers)
+            client, cluster = _client(scheduler, workers, log)
             result.cluster_s = time.perf_counter() - t0
             if held is None:
                 _mark(out, sweep, code, len(runs))

@@ -335,6 +335,38 @@ def test_an_unreachable_scheduler_is_one_error(tmp_path, capsys):
     assert not (tmp_path / "out").exists()           # nothing written
 
 
+def test_a_local_cluster_that_fails_to_start_is_tried_again(tmp_path, capsys, monkeypatch):
+    """distributed's IO loop can miss its fixed 10 s start on a loaded machine (CI)."""
+    import distributed
+    real, calls = distributed.LocalCluster, []
+
+    def flaky(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 1:
+            raise AssertionError                     # what LoopRunner raised in CI
+        return real(*args, **kwargs)
+
+    text = SMALL.replace("seeds = 3", "seeds = 1").replace("[0.03, 0.05]", "[0.05]")
+    path = write(tmp_path, text)
+    monkeypatch.setattr(distributed, "LocalCluster", flaky)
+    assert main(["sweep", str(path), "--out", str(tmp_path / "out"), "--workers", "1",
+                 "--no-progress"]) == 0
+    assert "the local cluster did not start (AssertionError: ); trying again" in \
+        capsys.readouterr().err
+    assert len(calls) == 2 and len(read_csv(tmp_path / "out" / "runs.csv")) == 2 * 2
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("Nanny failed to start.")
+
+    monkeypatch.setattr(distributed, "LocalCluster", broken)
+    assert main(["sweep", str(path), "--out", str(tmp_path / "new"), "--workers", "2"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1] == ("mba: error: a local Dask cluster of 2 workers did not start in 3 "
+                       "attempts (last: RuntimeError: Nanny failed to start.); allowed: "
+                       "fewer --workers, or --scheduler ADDRESS of a running cluster")
+    assert not (tmp_path / "new").exists()           # nothing written
+
+
 # ---------------------------------------------------------------- failures, Ctrl-C
 def dying_evaluate(run, *args, **kwargs):
     """The real run task, except that run ...s1 kills its worker process."""
