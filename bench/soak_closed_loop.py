@@ -62,7 +62,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from sim.loop import TASK_ROOTS, DecoderDigest, run_episode
+from sim.loop import DecoderDigest, run_episode, task_root
 from sim.train import DEFAULT_JITTER
 from sim.world import BUILTIN_SCENARIOS, World, load_scenario
 
@@ -292,7 +292,7 @@ class Soak:
         name = self.scenarios[k % len(self.scenarios)]
         world = self.worlds[name]
         self._digest = DecoderDigest()
-        res = run_episode(self.agent, world, root=TASK_ROOTS[world.scenario.task],
+        res = run_episode(self.agent, world, root=task_root(self.agent, world.scenario.task),
                           learn=True, explore=True, rng=np.random.default_rng([self.seed, k]),
                           on_step=self._on_step)
         self._check_episode(res)

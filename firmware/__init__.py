@@ -4,8 +4,9 @@ Public API
 ----------
 Agent, Coprocessor, Decision        the MBA assembled from declarations (:mod:`.agent`)
 Sensation, Moment                   what the firmware sees (:mod:`.template`)
-Primitive, Composition              module declarations (:mod:`.template`)
-MBA and the five declarations       Fig. 1 (:mod:`.modules`)
+Primitive, Composition              module declarations in Python (:mod:`.template`)
+Declaration, load_declaration       agents declared in TOML files (:mod:`.declaration`)
+MBA and the five declarations       Fig. 1, from ``agents/mba.toml`` (:mod:`.modules`)
 AgentConfig, load_config, ...       the configuration (:mod:`.config`)
 save_checkpoint, load_checkpoint, restore   checkpoints (:mod:`.checkpoint`)
 ArmDecoderDriver                    register-level driver of one decoder (:mod:`.driver`)
@@ -20,6 +21,7 @@ map.
 from .agent import Agent, Coprocessor, Decision
 from .checkpoint import Checkpoint, load_checkpoint, restore, save_checkpoint
 from .config import AgentConfig, Learner, Senses, default_config, load_config, parse_config
+from .declaration import Declaration, load_declaration, parse_declaration, paper_declaration
 from .driver import ArmDecoderDriver
 from .modules import (CRUISE, GOAL_SEEKING, MBA, OBSTACLE_AVOIDING, SAFETY_ENSURANCE,
                       VACANCY_PURSUING)
@@ -30,5 +32,6 @@ __all__ = [
     "Composition", "mix_pair", "MBA", "GOAL_SEEKING", "OBSTACLE_AVOIDING", "VACANCY_PURSUING",
     "CRUISE", "SAFETY_ENSURANCE", "AgentConfig", "Senses", "Learner", "default_config",
     "load_config", "parse_config", "Checkpoint", "save_checkpoint", "load_checkpoint",
-    "restore", "ArmDecoderDriver",
+    "restore", "ArmDecoderDriver", "Declaration", "load_declaration", "parse_declaration",
+    "paper_declaration",
 ]

@@ -32,7 +32,7 @@ from hdl.contract.regmap import WINDOW_BYTES
 from hdl.contract.errors import MbaError
 from .config import AgentConfig
 from .driver import ArmDecoderDriver
-from .modules import MBA
+from .declaration import Declaration, check_declarations, paper_declaration
 from .template import CompositionTemplate, PrimitiveTemplate
 
 __all__ = ["Agent", "Coprocessor", "Decision", "check_declarations"]
@@ -77,37 +77,6 @@ class Decision:
     steps: dict
 
 
-def check_declarations(decls):
-    """Validate a list of module declarations; return them by name.
-
-    Names unique, children declared, every module the child of at most one
-    composition, no cycles.
-    """
-    by_name = {}
-    for d in decls:
-        d.check()
-        if d.name in by_name:
-            raise MbaError(f"module {d.name} is declared twice")
-        by_name[d.name] = d
-    parent = {}
-    for d in decls:
-        for c in d.children:
-            if c not in by_name:
-                raise MbaError(f"composition {d.name}: child {c!r} is not declared; declared: "
-                               f"{', '.join(by_name)}")
-            if c in parent:
-                raise MbaError(f"module {c} is a child of both {parent[c]} and {d.name}")
-            parent[c] = d.name
-    for d in decls:
-        seen, n = set(), d.name
-        while n in parent:
-            if n in seen:
-                raise MbaError(f"module {d.name}: compositions form a cycle")
-            seen.add(n)
-            n = parent[n]
-    return by_name
-
-
 class Agent:
     """The modular behavioural agent: templates built from declarations.
 
@@ -117,21 +86,26 @@ class Agent:
         The decoders (module docstring).
     config : AgentConfig, optional
         Default: the built-in defaults.
-    modules : sequence of Primitive / Composition, optional
-        The declarations; default :data:`~firmware.modules.MBA` (Fig. 1).
+    modules : Declaration or sequence of Primitive / Composition, optional
+        The agent: a declaration (:mod:`firmware.declaration`; default the paper's,
+        Fig. 1) or Python declarations of its modules (then it is not recorded in
+        checkpoints, and its root is the last module no composition uses).
     bases : sequence of int, optional
         With a single bus: the window of each module's decoder.
     """
 
-    def __init__(self, buses, config=None, modules=MBA, *, bases=None):
+    def __init__(self, buses, config=None, modules=None, *, bases=None):
         self.config = config if config is not None else AgentConfig()
-        self.declarations = tuple(modules)
+        if modules is None:
+            modules = paper_declaration()
+        self.declaration = modules if isinstance(modules, Declaration) else None
+        self.declarations = tuple(modules.modules if self.declaration else modules)
         self.by_name = check_declarations(self.declarations)
         for name in self.config.modules:
             if name not in self.by_name:
                 raise MbaError(f"{self.config.source}: [modules.{name}] is not a module of this "
                                f"agent; modules: {', '.join(self.by_name)}")
-        self.module_configs = [self.config.module(d.name, d.dims, d.ranges, k)
+        self.module_configs = [self.config.module_of(d, k)
                                for k, d in enumerate(self.declarations)]
         drivers = self._drivers(buses, bases)
         self.templates = {}
@@ -145,6 +119,8 @@ class Agent:
             cls = CompositionTemplate if d.is_composition else PrimitiveTemplate
             self.templates[d.name] = cls(d, mc, drv, rng, self.config.senses)
         self._parent = {c: d.name for d in self.declarations for c in d.children}
+        #: The module that drives the wheel when the whole agent runs.
+        self.root = self.declaration.root if self.declaration else self.default_root()
         self.steps = 0
         self.paused = False
 
@@ -207,7 +183,7 @@ class Agent:
         ----------
         s : Sensation
         root : str, optional
-            The module that drives the wheel (default :meth:`default_root`), e.g.
+            The module that drives the wheel (default :attr:`root`), e.g.
             ``"goal_seeking"`` to run goal seeking alone.
         learn : bool
             Update the critics and actors.
@@ -218,7 +194,7 @@ class Agent:
         -------
         Decision
         """
-        root = root or self.default_root()
+        root = root or self.root
         if root not in self.by_name:
             raise MbaError(f"unknown root module {root!r}; modules: {', '.join(self.by_name)}")
         self.steps += 1

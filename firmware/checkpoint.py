@@ -12,7 +12,10 @@ with ``allow_pickle=False`` (so loading never runs code), holding
 ==================  =============================================================
 
 for each module NAME. ``meta`` is ``{"format": "mba-checkpoint", "version": 1,
-"config": {...} (AgentConfig.to_dict()), "modules": [{"name", "dims", "children",
+"config": {...} (AgentConfig.to_dict()), "agent": {...} (the agent's declaration,
+:meth:`~firmware.declaration.Declaration.to_dict`; null for Python declarations; a
+file without it was written before declarations were recorded, by the paper's MBA),
+"modules": [{"name", "dims", "children",
 "registers": {T_INI, T_MIN, PR_MIN, RATES, PRUNE_AT, LFSR}, "rng": numpy bit
 generator state}, ...], "info": {...}}``; ``info`` holds the training record
 (episodes so far, per-episode summaries). Traces are not saved: a checkpoint is taken
@@ -40,6 +43,7 @@ from hdl.contract.errors import MbaError
 from hdl.contract.fileio import OutputKind, atomic_write_bytes
 from hdl.contract.params import MAX_DIMS
 from .config import config_from_dict, show_value
+from .declaration import declaration_from_dict, paper_declaration
 
 __all__ = ["FORMAT", "VERSION", "Checkpoint", "save_checkpoint", "load_checkpoint",
            "restore", "checkpoint_of", "is_checkpoint", "CHECKPOINT_KIND"]
@@ -58,6 +62,7 @@ class Checkpoint:
     states: dict              # name -> {"table", "registers", "v", "w", "rng"}
     info: dict = field(default_factory=dict)
     source: str = "<memory>"
+    declaration: object = None   # the Declaration it was trained with (None: Python's)
 
     @property
     def names(self):
@@ -68,7 +73,8 @@ def checkpoint_of(agent, info=None):
     """The agent's state as a :class:`Checkpoint` (reads every decoder's table)."""
     mods = [{"name": d.name, "dims": d.dims, "children": list(d.children)}
             for d in agent.declarations]
-    return Checkpoint(agent.config, mods, agent.state(), dict(info or {}))
+    return Checkpoint(agent.config, mods, agent.state(), dict(info or {}),
+                      declaration=agent.declaration)
 
 
 def save_checkpoint(path, agent_or_checkpoint, info=None):
@@ -77,8 +83,10 @@ def save_checkpoint(path, agent_or_checkpoint, info=None):
     if not isinstance(ck, Checkpoint):
         ck = checkpoint_of(ck, info)
     elif info is not None:
-        ck = Checkpoint(ck.config, ck.modules, ck.states, dict(info), ck.source)
+        ck = Checkpoint(ck.config, ck.modules, ck.states, dict(info), ck.source,
+                        ck.declaration)
     meta = {"format": FORMAT, "version": VERSION, "config": ck.config.to_dict(),
+            "agent": None if ck.declaration is None else ck.declaration.to_dict(),
             "modules": [], "info": ck.info}
     arrays = {}
     for m in ck.modules:
@@ -235,9 +243,19 @@ def _validate(src, meta, array):
         if key not in meta:
             raise MbaError(f"{bad}: 'meta' has no '{key}'")
     config = config_from_dict(meta["config"], f"{src} [config]")
+    if "agent" not in meta:
+        declaration = paper_declaration()      # written before declarations were recorded
+    elif meta["agent"] is None:
+        declaration = None
+    else:
+        declaration = declaration_from_dict(meta["agent"], f"{src} [agent]")
     mods = meta["modules"]
     if not isinstance(mods, list) or not mods:
         raise MbaError(f"{bad}: no modules")
+    if declaration is not None and [m.get("name") if isinstance(m, dict) else None
+                                    for m in mods] != [d.name for d in declaration.modules]:
+        raise MbaError(f"{bad}: its modules are not those of its agent declaration "
+                       f"({', '.join(d.name for d in declaration.modules)})")
     states, out_mods = {}, []
     for k, m in enumerate(mods):
         if not isinstance(m, dict) or not isinstance(m.get("name"), str) or \
@@ -253,7 +271,14 @@ def _validate(src, meta, array):
         if not isinstance(children, list) or not all(isinstance(c, str) for c in children):
             raise MbaError(f"{bad}: module {shown}: children must be a list of names")
         try:
-            mc = config.module(name, dims, [(0, 660)] * dims, k)
+            if declaration is not None:
+                decl = declaration.modules[k]
+                if decl.dims != dims or list(decl.children) != list(m.get("children", [])):
+                    raise MbaError(f"{dims} inputs and children {m.get('children', [])}, its "
+                                   f"declaration {decl.dims} and {list(decl.children)}")
+                mc = config.module_of(decl, k)
+            else:
+                mc = config.module(name, dims, [(0, 660)] * dims, k)
         except MbaError as exc:
             raise MbaError(f"{bad}: module {shown}: {exc}") from None
         shape = mc.shape
@@ -290,7 +315,7 @@ def _validate(src, meta, array):
         if key in info and not ok(info[key]):
             raise MbaError(f"{bad}: info {key} = {show_value(info[key])} is not allowed; "
                            f"allowed: {allowed}")
-    return Checkpoint(config, out_mods, states, info, src)
+    return Checkpoint(config, out_mods, states, info, src, declaration)
 
 
 #: The noise generators' type (the agent's are :func:`numpy.random.default_rng`'s).
@@ -317,6 +342,13 @@ def restore(agent, ck):
         A mismatched checkpoint: other modules, inputs or decoder shapes.
     """
     src = ck.source
+    mine, theirs_decl = agent.declaration, ck.declaration
+    if mine is not None and theirs_decl is not None and mine != theirs_decl:
+        raise MbaError(f"{src}: trained with the agent declaration {theirs_decl.name!r} "
+                       f"({theirs_decl.digest[:12]}), not with this agent's {mine.name!r} "
+                       f"({mine.digest[:12]}): {mine.difference(theirs_decl)}; allowed: the "
+                       "declaration it was trained with (it is recorded in the checkpoint: "
+                       "leave --agent out)")
     names = [d.name for d in agent.declarations]
     if ck.names != names:
         raise MbaError(f"{src}: mismatched checkpoint: it holds modules {', '.join(ck.names)}; "
@@ -326,7 +358,7 @@ def restore(agent, ck):
             raise MbaError(f"{src}: mismatched checkpoint: module {d.name} has {m['dims']} inputs "
                            f"and children {m['children']}; here {d.dims} and {list(d.children)}")
         n = ck.states[d.name]["table"].shape[0]
-        theirs = ck.config.module(d.name, d.dims, d.ranges, 0).shape
+        theirs = ck.config.module_of(d).shape
         if theirs != mc.shape or n != mc.shape.neurons:
             raise MbaError(f"{src}: mismatched checkpoint: module {d.name}'s decoder is "
                            f"{_shape_text(theirs)} there, {_shape_text(mc.shape)} here")

@@ -35,7 +35,8 @@ from hdl.contract.params import DecoderParams, LearningParams
 from hdl.contract.errors import MbaError
 
 __all__ = ["Senses", "Learner", "ModuleConfig", "AgentConfig", "load_config",
-           "parse_config", "config_from_dict", "LEARNING_KEYS", "default_config"]
+           "parse_config", "config_from_dict", "LEARNING_KEYS", "default_config",
+           "learning_table", "read_toml_text", "parse_toml"]
 
 
 @dataclass(frozen=True)
@@ -174,22 +175,29 @@ class AgentConfig:
     source: str = field(default="<defaults>", compare=False)
 
     # ------------------------------------------------------------------ resolve
-    def module_keys(self, name):
-        """The learning keys in force for module ``name`` (defaults + overrides)."""
+    def module_keys(self, name, declared=None):
+        """The learning keys in force for module ``name``: [learning], then the
+        declaration's own keys (``declared``), then [modules.NAME]."""
         keys = dict(self.learning)
+        keys.update({k: v for k, v in (declared or {}).items() if k in LEARNING_KEYS})
         over = self.modules.get(name, {})
         keys.update({k: v for k, v in over.items() if k in LEARNING_KEYS})
         return keys
 
-    def module(self, name, dims, default_ranges, index=0):
+    def module_of(self, decl, index=0):
+        """The :class:`ModuleConfig` of a declared module (see :meth:`module`)."""
+        return self.module(decl.name, decl.dims, decl.ranges, index, dict(decl.learning))
+
+    def module(self, name, dims, default_ranges, index=0, declared=None):
         """The :class:`ModuleConfig` of module ``name`` with ``dims`` decoder inputs.
 
         ``index`` (the module's position in the agent) derives its LFSR seed from
-        ``seed`` unless ``lfsr_seed`` is set.
+        ``seed`` unless ``lfsr_seed`` is set. ``declared``: the module declaration's
+        own keys, between [learning] and [modules.NAME].
         """
         where = f"{self.source}: [modules.{_key(name)}]"
-        keys = self.module_keys(name)
-        over = self.modules.get(name, {})
+        keys = self.module_keys(name, declared)
+        over = {**(declared or {}), **self.modules.get(name, {})}
         ranges = over.get("ranges", default_ranges)
         ranges = _check_ranges(where, ranges, dims)
         lfsr = over.get("lfsr_seed")
@@ -278,34 +286,43 @@ def load_config(path):
         Missing or unreadable file, a TOML syntax error, an unknown key, a wrong type
         or a value out of range: one line naming the file and the key.
     """
-    path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise MbaError(f"{path}: no such configuration file") from None
-    except (OSError, ValueError) as exc:
-        raise MbaError(f"{path}: cannot read the configuration: "
-                       f"{getattr(exc, 'strerror', None) or exc}") from None
-    try:
-        text = raw.decode("utf-8-sig")     # a byte order mark is allowed
-    except UnicodeDecodeError as exc:
-        raise MbaError(f"{path}: not UTF-8 text (byte {exc.start}); allowed: a TOML "
-                       "configuration file") from None
-    return parse_config(text, str(path))
+    return parse_config(read_toml_text(path, "configuration"), str(path))
 
 
 def parse_config(text, source="<string>"):
     """Parse configuration TOML text (see :func:`load_config`)."""
+    return config_from_dict(parse_toml(text, source, "a configuration file"), source)
+
+
+def read_toml_text(path, what):
+    """The text of a TOML file a user gives (``what`` it is, for messages: "configuration",
+    "agent declaration"); UTF-8, a byte order mark allowed. One line on any failure."""
+    path = Path(path)
     try:
-        data = tomllib.loads(text)
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise MbaError(f"{path}: no such {what} file") from None
+    except (OSError, ValueError) as exc:
+        raise MbaError(f"{path}: cannot read the {what}: "
+                       f"{getattr(exc, 'strerror', None) or exc}") from None
+    try:
+        return raw.decode("utf-8-sig")     # a byte order mark is allowed
+    except UnicodeDecodeError as exc:
+        raise MbaError(f"{path}: not UTF-8 text (byte {exc.start}); allowed: a TOML "
+                       f"{what} file") from None
+
+
+def parse_toml(text, source, allowed):
+    """``tomllib.loads`` with its failures as one line naming ``source``."""
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise MbaError(f"{source}: not valid TOML: {exc}") from None
     except RecursionError:
         raise MbaError(f"{source}: not valid TOML here: arrays or tables nested too deeply; "
-                       "allowed: a configuration file (tables of keys)") from None
+                       f"allowed: {allowed} (tables of keys)") from None
     except ValueError as exc:      # an integer of more than 4300 digits
         raise MbaError(f"{source}: not valid TOML here: {exc}".split(";")[0]) from None
-    return config_from_dict(data, source)
 
 
 _TOP = ("seed", "senses", "learning", "modules")
@@ -417,6 +434,11 @@ _KIND_TEXT = {
     "float": "a number",
     "int": "an integer",
 }
+
+
+def learning_table(source, where, table, module):
+    """Validate one [learning] (``module`` False) or [modules.NAME] table; return it."""
+    return _learning_table(source, where, table, module)
 
 
 def _learning_table(source, where, table, module):

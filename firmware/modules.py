@@ -1,8 +1,10 @@
-"""The five modules of Fig. 1, declared: their inputs S and rewards (NOTES.md sections 5-6).
+"""The five modules of Fig. 1, loaded from their declaration ``firmware/agents/mba.toml``.
 
-Each module is a declaration (:mod:`firmware.template`); none has code of its own.
-The expected steering angles of the lost Table I are this module's tables, resolved
-as ``docs/firmware.md`` explains (equation by equation):
+None has code of its own: each is a :class:`~firmware.template.Primitive` or
+:class:`~firmware.template.Composition` built by :mod:`firmware.declaration` from the
+file, in the vocabulary of :mod:`firmware.vocabulary`. The expected steering angles of
+the lost Table I are the file's rule tables, resolved as ``docs/firmware.md`` explains
+(equation by equation):
 
 ==================  =================================  ==========================
 nearest/farthest     vacancy pursuing: towards the      obstacle avoiding: away
@@ -25,199 +27,22 @@ URF nearest straight ahead (C, then B, D, then A, E; left before right).
 
 from __future__ import annotations
 
-from .template import Composition, Primitive, sign, step_reward
+from .declaration import paper_declaration
 
 __all__ = ["GOAL_SEEKING", "OBSTACLE_AVOIDING", "VACANCY_PURSUING", "CRUISE",
-           "SAFETY_ENSURANCE", "MBA", "VP_TABLE", "OA_TABLE", "no_obstacle_in_front",
-           "vp_expected", "oa_expected", "gs_expected", "cruise_expected", "sb_expected",
-           "shortest_front", "longest_front"]
+           "SAFETY_ENSURANCE", "MBA", "PAPER", "vp_expected", "oa_expected", "gs_expected",
+           "cruise_expected", "sb_expected"]
 
-#: Vacancy pursuing: steering towards each front URF A..E (degrees).
-VP_TABLE = (-40.0, -20.0, 0.0, 20.0, 40.0)
-#: Obstacle avoiding: steering away from each front URF A..E (degrees); C is decided
-#: by the vacancy rule.
-OA_TABLE = (20.0, 40.0, None, -40.0, -20.0)
-#: Expected steering of either when there is no obstacle in front.
-NO_OBSTACLE = 0.0
-
-# URF indices in the tie-break order: nearest straight ahead first, left first.
-_TIE_ORDER = (2, 1, 3, 0, 4)
-
-
-def longest_front(s):
-    """Index (0..4 = A..E) of the longest front reading, ties to the one nearest ahead."""
-    r = s.readings
-    return max(_TIE_ORDER, key=lambda k: (r[k], -_TIE_ORDER.index(k)))
-
-
-def shortest_front(s):
-    """Index (0..4 = A..E) of the shortest front reading, ties to the one nearest ahead."""
-    r = s.readings
-    return min(_TIE_ORDER, key=lambda k: (r[k], _TIE_ORDER.index(k)))
-
-
-def no_obstacle_in_front(s, senses):
-    """Table I's "no obstacle in front": C > clear_c and B, D > clear_bd."""
-    r = s.readings
-    return r[2] > senses.clear_c and r[1] > senses.clear_bd and r[3] > senses.clear_bd
-
-
-def vp_expected(s, senses):
-    """Vacancy pursuing's expected steering angle A (Table I, Sec. IV-B)."""
-    if no_obstacle_in_front(s, senses):
-        return NO_OBSTACLE
-    return VP_TABLE[longest_front(s)]
-
-
-def oa_expected(s, senses):
-    """Obstacle avoiding's expected steering angle (Table I and the vacancy rule, Sec. IV-C)."""
-    if no_obstacle_in_front(s, senses):
-        return NO_OBSTACLE
-    k = shortest_front(s)
-    if k == 2:
-        r = s.readings
-        left = r[1] + senses.vacancy_a * r[0] + senses.vacancy_b * r[7]   # B, A, H
-        right = r[3] + senses.vacancy_a * r[4] + senses.vacancy_b * r[5]  # D, E, F
-        return -40.0 if left > right else 40.0
-    return OA_TABLE[k]
-
-
-def gs_expected(s, senses):
-    """Goal seeking's expected steering: the wheel at the goal, -alpha within +-40."""
-    return max(-40.0, min(40.0, -s.alpha))
-
-
-def _sd(s):
-    return min(s.readings[:5])
-
-
-def _ld(s):
-    return max(s.readings[:5])
-
-
-def cruise_expected(s, senses):
-    """E[y_cb] of eq. (17): sign(rho1 - SD); +1 = obstacle avoiding."""
-    return sign(senses.rho1 - _sd(s))
-
-
-def sb_expected(s, senses):
-    """E[Y] of eq. (20): +1 (goal seeking) unless SD < rho2 and GD > rho2 (cruise).
-
-    When SD and GD are both below rho2 the paper leaves the choice to "the sign
-    function"; goal seeking is chosen (LEARNING-NOTES: better than cruise, the same as
-    sign(SD - GD)).
-    """
-    if _sd(s) < senses.rho2 and s.goal_distance > senses.rho2:
-        return -1.0
-    return 1.0
-
-
-# ----------------------------------------------------------------------- primitives
-def _theta_reward(theta):
-    """The primitives' reward (Sec. IV-A, read from the prose): on |theta|, 0 while
-    below the tolerance, 0 when it shrank, -1 when it grew (or stayed: u(0))."""
-    def reward(before, after, senses):
-        now = abs(theta(after.sensation, senses))
-        prev = abs(theta(before.sensation, senses))
-        return step_reward(now, prev, senses.theta_tolerance, senses.u_zero)
-    return reward
-
-
-def _steer_oracle(expected):
-    def oracle(s, senses):
-        d = expected(s, senses) - s.phi
-        return sign(d) if abs(d) >= 7.5 else 0.0
-    return oracle
-
-
-def gs_inputs(s, senses):
-    """S of goal seeking: (alpha clipped to +-alpha_clip, phi), degrees."""
-    c = senses.alpha_clip
-    return (max(-c, min(c, s.alpha)), s.phi)
-
-
-def gs_theta(s, senses):
-    """theta of eq. (12): alpha + phi (unclipped alpha)."""
-    return s.alpha + s.phi
-
-
-def vp_inputs(s, senses):
-    """S of vacancy pursuing: (A, phi), A its expected steering angle (Sec. IV-B)."""
-    return (vp_expected(s, senses), s.phi)
-
-
-def vp_theta(s, senses):
-    """theta of eq. (15): |A - phi|."""
-    return vp_expected(s, senses) - s.phi
-
-
-def oa_inputs(s, senses):
-    """S of obstacle avoiding: (A, phi), A its expected steering angle (Sec. IV-C)."""
-    return (oa_expected(s, senses), s.phi)
-
-
-def oa_theta(s, senses):
-    return oa_expected(s, senses) - s.phi
-
-
-GOAL_SEEKING = Primitive(
-    "goal_seeking", gs_inputs, _theta_reward(gs_theta),
-    ranges=((-90, 90), (-40, 40)), oracle=_steer_oracle(gs_expected),
-    doc="Sec. IV-A: turn the front wheel toward the goal; theta = alpha + phi (12).")
-
-VACANCY_PURSUING = Primitive(
-    "vacancy_pursuing", vp_inputs, _theta_reward(vp_theta),
-    ranges=((-40, 40), (-40, 40)), oracle=_steer_oracle(vp_expected),
-    doc="Sec. IV-B: steer towards the longest front reading; theta = |A - phi| (15).")
-
-OBSTACLE_AVOIDING = Primitive(
-    "obstacle_avoiding", oa_inputs, _theta_reward(oa_theta),
-    ranges=((-40, 40), (-40, 40)), oracle=_steer_oracle(oa_expected),
-    doc="Sec. IV-C: steer away from the shortest front reading.")
-
-
-# ----------------------------------------------------------------------- compositions
-def _eps_reward(expected):
-    """The compositions' reward (eqs. 17-18, 20): eps = |E[Y] - y|; 0 while eps is
-    below the tolerance, else -u(eps(t) - eps(t-1))."""
-    def reward(before, after, senses):
-        now = abs(expected(after.sensation, senses) - after.y)
-        prev = None if before is None else abs(expected(before.sensation, senses) - before.y)
-        return step_reward(now, prev, senses.eps_tolerance, senses.u_zero)
-    return reward
-
-
-def _choice_oracle(expected):
-    return lambda s, senses: expected(s, senses)
-
-
-def cruise_inputs(s, senses):
-    """S of cruise: (LD, SD), the longest and shortest of A..E, cm (Sec. V-A).
-
-    Decoder ranges LD 0..660, SD 0..300 cm: SD above 300 is "open" whatever its value,
-    and the narrower range puts rho1 = 100 cm a third of the way up with twice the
-    resolution (docs/firmware.md, "Decoder sizing").
-    """
-    return (_ld(s), _sd(s))
-
-
-def sb_inputs(s, senses):
-    """S of safety ensurance: (GD, SD), cm (Sec. V-B); decoder ranges GD 0..660 (farther
-    reads as 660), SD 0..300."""
-    return (s.goal_distance, _sd(s))
-
-
-CRUISE = Composition(
-    "cruise", cruise_inputs, _eps_reward(cruise_expected),
-    ranges=((0, 660), (0, 300)), oracle=_choice_oracle(cruise_expected),
-    children=("obstacle_avoiding", "vacancy_pursuing"),
-    doc="Sec. V-A: mixes obstacle avoiding (y = +1) and vacancy pursuing (y = -1), eq. (16).")
-
-SAFETY_ENSURANCE = Composition(
-    "safety_ensurance", sb_inputs, _eps_reward(sb_expected),
-    ranges=((0, 660), (0, 300)), oracle=_choice_oracle(sb_expected),
-    children=("goal_seeking", "cruise"),
-    doc="Sec. V-B: mixes goal seeking (y = +1) and cruise (y = -1), eq. (19).")
-
+#: The paper's declaration (:class:`~firmware.declaration.Declaration`).
+PAPER = paper_declaration()
 #: The MBA of Fig. 1, in the order of its decoders on the coprocessor.
-MBA = (GOAL_SEEKING, OBSTACLE_AVOIDING, VACANCY_PURSUING, CRUISE, SAFETY_ENSURANCE)
+MBA = PAPER.modules
+GOAL_SEEKING, OBSTACLE_AVOIDING, VACANCY_PURSUING, CRUISE, SAFETY_ENSURANCE = MBA
+
+#: Expected values of the five, ``f(sensation, senses)``: the steering angles (Table
+#: I; goal seeking's wheel at the goal) and E[Y] of eqs. (17) and (20).
+gs_expected = GOAL_SEEKING.expected
+oa_expected = OBSTACLE_AVOIDING.expected
+vp_expected = VACANCY_PURSUING.expected
+cruise_expected = CRUISE.expected
+sb_expected = SAFETY_ENSURANCE.expected

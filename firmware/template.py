@@ -154,6 +154,13 @@ class Primitive:
         ``oracle(sensation, senses) -> y`` the output the reward asks for, 0 for "no
         preference"; for metrics and tests only, never for learning.
     doc : str
+    expected : callable, optional
+        ``expected(sensation, senses)``: what the reward aims for (a primitive's
+        expected steering angle, Table I; a composition's E[Y]); for the reference
+        policy, metrics and tests.
+    learning : tuple of (key, value)
+        The module's own defaults of configuration keys (``[modules.NAME]`` keys:
+        decoder shape, constants); a configuration's ``[modules.NAME]`` overrides them.
     """
 
     name: str
@@ -163,6 +170,8 @@ class Primitive:
     judges: str = "outcome"
     oracle: Callable | None = None
     doc: str = ""
+    expected: Callable | None = None
+    learning: tuple = ()
 
     @property
     def dims(self):
@@ -283,7 +292,10 @@ class PrimitiveTemplate:
         """S of the declaration, as the decoder's 16-bit signed raw inputs."""
         lo, hi = self._raw_lim
         out = []
-        for x in self.decl.inputs(s, self.senses):
+        for k, x in enumerate(self.decl.inputs(s, self.senses)):
+            if not math.isfinite(x):
+                raise MbaError(f"module {self.name}: input {k} is {x}, not a finite number; "
+                               "allowed: inputs that stay finite (see its declaration)")
             x = int(round(x))
             out.append(lo if x < lo else hi if x > hi else x)
         return out

@@ -91,7 +91,11 @@ def _top(args):
 
 
 def _decoders(args, params):
+    """The coprocessor's decoder shapes: an agent's (``mba ... --agent``, which sets
+    ``args.agent_decoders`` above this package), else K copies of the shape given."""
     from .coprocessor import DEFAULT_DECODERS, MAX_DECODERS
+    if getattr(args, "agent_decoders", None) is not None:
+        return list(args.agent_decoders)
     k = DEFAULT_DECODERS if args.decoders is None else args.decoders
     if not 1 <= k <= MAX_DECODERS:
         raise MbaError(f"--decoders must be between 1 and {MAX_DECODERS}, not {k}")
@@ -103,12 +107,28 @@ def _describe(params):
             f"F_C={params.centre_frac}")
 
 
+def _what(args, decoders, params, paren=False):
+    """The coprocessor's decoders, for messages: K of one shape, or the agent's."""
+    agent = getattr(args, "agent_name", None)
+    if agent is not None:
+        runs = []                       # decoder order, equal neighbours counted once
+        for p in decoders:
+            if runs and runs[-1][0] == p:
+                runs[-1][1] += 1
+            else:
+                runs.append([p, 1])
+        return (f"{len(decoders)} decoders for the agent {agent} ("
+                + "; ".join(f"{k} x {_describe(p)}" for p, k in runs) + ")")
+    shape = f"({_describe(params)})" if paren else _describe(params)
+    return f"{len(decoders)} decoders {shape}"
+
+
 def _verilog(args):
     from .verilog import write_coprocessor_verilog, write_verilog
     top = _top(args)
     params = params_from_args(args)
-    learning = learning_from_args(args)
     decoders = None if top == "decoder" else _decoders(args, params)
+    learning = learning_from_args(args)
     check_overwrite(args.out, VERILOG, force=args.force, option="-o/--out")
     if top == "decoder":
         write_verilog(args.out, params, learning, name=args.name or "arm_decoder")
@@ -116,7 +136,7 @@ def _verilog(args):
     else:
         write_coprocessor_verilog(args.out, decoders, learning,
                                   name=args.name or "mba_coprocessor")
-        print(f"wrote {args.out}: mba_coprocessor of {len(decoders)} decoders {_describe(params)}")
+        print(f"wrote {args.out}: mba_coprocessor of {_what(args, decoders, params)}")
     return 0
 
 
@@ -136,7 +156,7 @@ def _synth(args):
     else:
         decoders = _decoders(args, params)
         name = "mba_coprocessor"
-        check_fits(decoders, f"a coprocessor of {len(decoders)} decoders {_describe(params)}",
+        check_fits(decoders, "a coprocessor of " + _what(args, decoders, params),
                    shared_engine=True)
         text = coprocessor_verilog(decoders, name=name)
     # both outputs checked before the synthesis writes either (docs/inputs.md)
@@ -146,11 +166,18 @@ def _synth(args):
         check_overwrite(args.netlist, YOSYS_NETLIST, force=args.force, option="--netlist")
     report = synthesise(text, name, widelut=args.widelut, keep=args.netlist)
     report["decoders"] = [p.to_dict() for p in decoders]
+    if getattr(args, "agent_name", None) is not None:
+        report["agent"] = args.agent_name
+        report["modules"] = list(args.agent_modules)
+    over = report.fits()
+    report["fits_xc2v2000"] = not over
     print(report.summary())
+    if top == "coprocessor":
+        print(f"the coprocessor of {_what(args, decoders, params)} "
+              + ("fits the xc2v2000" if not over else "does NOT fit the xc2v2000"))
     if args.json:
         atomic_write_text(args.json, json.dumps(report, indent=1, sort_keys=True) + "\n")
         print(f"wrote {args.json}")
-    over = report.fits()
     if over:
         raise MbaError("the design does not fit the xc2v2000: " + ", ".join(
             f"{used} {key} of {cap}" for key, used, cap in over))
@@ -165,7 +192,7 @@ def _build(args):
     params = params_from_args(args)
     decoders = _decoders(args, params)
     if args.platform == "xc2v2000":
-        check_fits(decoders, f"a coprocessor of {len(decoders)} decoders {_describe(params)}",
+        check_fits(decoders, "a coprocessor of " + _what(args, decoders, params),
                    shared_engine=True)
     learning = learning_from_args(args)
     check_output_dir(args.out, {}, option="--out")       # not a file
@@ -183,8 +210,8 @@ def _build(args):
                 shutil.copyfile(Path(tmp) / f, out / f)
             except OSError as exc:
                 raise MbaError(f"cannot write {out / f}: {exc.strerror}") from None
-    print(f"wrote the {args.platform} build plan of {len(decoders)} decoders "
-          f"({_describe(params)}) to {args.out}: {', '.join(files)}")
+    print(f"wrote the {args.platform} build plan of {_what(args, decoders, params, True)} "
+          f"to {args.out}: {', '.join(files)}")
     return 0
 
 

@@ -45,7 +45,63 @@ def build_parser():
     cosim_cli.register(sub)
     hdl_cli.register(sub)
     register(sub)
+    _agent_hardware_options(sub)
     return parser
+
+
+AGENT_HELP = ("the agent: a built-in declaration (mba, the paper's five modules) or an agent "
+              "declaration file (.toml, docs/agents.md)")
+
+
+def _agent_option(p, default_text):
+    p.add_argument("--agent", default=None, metavar="NAME|FILE",
+                   help=f"{AGENT_HELP}; default {default_text}")
+
+
+def _agent_hardware_options(sub):
+    """``--agent`` and ``--config`` for ``mba verilog``, ``synth`` and ``build``: the
+    coprocessor of an agent, one decoder per declared module in its declared shape
+    (hdl knows no firmware, so the shapes are worked out here)."""
+    for name in ("verilog", "synth", "build"):
+        p = sub.choices[name]
+        g = p.add_argument_group("an agent's coprocessor (in place of --decoders and the "
+                                 "shape options)")
+        g.add_argument("--agent", default=None, metavar="NAME|FILE", help=AGENT_HELP)
+        g.add_argument("--config", default=None, metavar="FILE.toml",
+                       help="with --agent: the agent configuration (decoder shapes; default "
+                            "built in)")
+        p.set_defaults(func=_with_agent(p.get_default("func")))
+
+
+def _with_agent(inner):
+    def run(args):
+        if args.agent is None:
+            if args.config is not None:
+                raise MbaError("--config sets the decoders of an agent's coprocessor; give "
+                               "--agent with it")
+            return inner(args)
+        from firmware.config import AgentConfig, load_config
+        from firmware.declaration import load_declaration
+        from hdl.contract.options import params_from_args
+        from hdl.contract.params import DecoderParams
+        from .loop import agent_shapes
+        if getattr(args, "top", "coprocessor") != "coprocessor":
+            raise MbaError("--agent applies to --top coprocessor (one decoder per module)")
+        if args.decoders != (5 if args.command == "build" else None):     # their defaults
+            raise MbaError("--agent gives one decoder per declared module; drop --decoders")
+        if params_from_args(args) != DecoderParams():
+            raise MbaError("--agent gives each decoder its declared shape; drop --neurons, "
+                           "--dims, --width, --lanes and --centre-frac (set them in the "
+                           "declaration or the configuration)")
+        decl = load_declaration(args.agent)
+        cfg = load_config(args.config) if args.config is not None else AgentConfig()
+        # the shapes only: the learning registers keep their reset values (the firmware
+        # writes them), so --agent mba is the default coprocessor, byte for byte
+        args.agent_decoders = agent_shapes(cfg, decl)
+        args.agent_name = decl.name
+        args.agent_modules = [d.name for d in decl.modules]
+        return inner(args)
+    return run
 
 
 def main(argv=None):
@@ -115,6 +171,7 @@ def register(subparsers):
                    help="load this trained agent into the decoders first (over the bus)")
     p.add_argument("--config", default=None, metavar="FILE.toml",
                    help="agent configuration (default: the checkpoint's, else built-in)")
+    _agent_option(p, "the checkpoint's, else mba")
     p.add_argument("--steps", type=int, default=None, metavar="N",
                    help="cut the run off after N steps (default: the scenario's max_steps)")
     p.add_argument("--no-learn", action="store_true", help="run the policy without learning")
@@ -145,6 +202,7 @@ def register(subparsers):
     p.add_argument("--config", default=None, metavar="FILE.toml",
                    help="learning parameters (default: built in, see configs/default.toml; or "
                         "the checkpoint's)")
+    _agent_option(p, "the checkpoint's, else mba")
     p.add_argument("--backend", choices=("model", "amaranth"), default="model",
                    help="decoder backend (default model; amaranth is the RTL, ~100x slower)")
     _world_options(p, "each episode")
@@ -178,6 +236,7 @@ def _sweep_parser(subparsers):
                    help="a line per run instead of the progress bar")
     p.add_argument("--plan", action="store_true",
                    help="read and check the sweep file, print what it would run, write nothing")
+    _agent_option(p, "the sweep file's [sweep] agent, else mba")
     p.set_defaults(func=cmd_sweep)
 
 
@@ -188,7 +247,7 @@ def cmd_sweep(args):
     if args.scheduler is not None and args.workers is not None:
         raise MbaError("--workers starts a local cluster; with --scheduler the cluster's "
                        "own workers run the sweep: give one of the two")
-    sweep = load_sweep(args.sweep)
+    sweep = load_sweep(args.sweep, agent=args.agent)
     if args.plan:
         plan = sweep.plan()
         print(f"sweep {sweep.name} ({sweep.digest}): {sweep.description}")
@@ -220,6 +279,7 @@ def _evaluate_parser(subparsers):
     p.add_argument("--starts", type=int, default=10, help="starts per seed (default 10)")
     p.add_argument("--config", default=None, metavar="FILE.toml",
                    help="learning parameters (default: built in)")
+    _agent_option(p, "mba")
     p.add_argument("--out", required=True, metavar="DIR", help="directory for the results")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.set_defaults(func=cmd_evaluate)
@@ -237,6 +297,7 @@ EVAL_SUMMARY = json_kind("an evaluation summary (summary.json of mba evaluate)",
 def cmd_evaluate(args):
     """``mba evaluate``: :func:`sim.evaluate.evaluate_cell` over the seeds."""
     from firmware.config import load_config
+    from firmware.declaration import load_declaration
     from hdl.contract.fileio import atomic_write_text
     from .evaluate import Protocol, aggregate, evaluate_cell, policy_decoder, records_csv
     from .world.scenario import load_scenario
@@ -247,12 +308,13 @@ def cmd_evaluate(args):
         raise MbaError(f"--episodes {args.episodes} is out of range; allowed: >= 0")
     protocol = Protocol(seeds=args.seeds, starts=args.starts)
     config = None if args.config is None else load_config(args.config)
+    agent = None if args.agent is None else load_declaration(args.agent)
     check_output_dir(args.out, {"runs.csv": EVAL_CSV, "summary.json": EVAL_SUMMARY},
                      force=args.force, option="--out")
     records = []
     for seed in range(protocol.seeds):
         recs, _ = evaluate_cell(args.policy, sc, seed, args.episodes, protocol,
-                                config=config)
+                                config=config, agent=agent)
         records += recs
         print(f"seed {seed}: reached {sum(r['reached'] for r in recs if r['learning'])}/"
               f"{protocol.starts} learning on, "
@@ -406,6 +468,7 @@ def cmd_train(args):
         raise MbaError(f"--seed {args.seed} is out of range; allowed: 0 <= S < 2**63")
     from firmware.checkpoint import CHECKPOINT_KIND, load_checkpoint
     from firmware.config import load_config
+    from firmware.declaration import load_declaration
     from .world.scenario import load_scenario
 
     out = Path(args.out)
@@ -414,7 +477,8 @@ def cmd_train(args):
     scenario = load_scenario(args.scenario)
     checkpoint = None if args.checkpoint is None else load_checkpoint(args.checkpoint)
     config = None if args.config is None else load_config(args.config)
-    options = dict(seed=args.seed, config=config, checkpoint=checkpoint,
+    agent = None if args.agent is None else load_declaration(args.agent)
+    options = dict(seed=args.seed, config=config, checkpoint=checkpoint, modules=agent,
                    bump_mode=args.bump_mode, max_steps=args.max_steps, noise_sigma=args.noise)
     try:
         check_overwrite(out, CHECKPOINT_KIND, force=args.force, option="--out")
@@ -442,17 +506,14 @@ def cmd_train(args):
 
 def cmd_run(args):
     from .run import run
-    try:
-        check_output_dir(args.out, _run_outputs(args), force=args.force, option="--out")
-    except MbaError:
-        _check_run_inputs(args)      # a bad input is reported before the refusal
-        raise
+    _check_run_inputs(args)          # a bad input is reported first, nothing written
+    check_output_dir(args.out, _run_outputs(args), force=args.force, option="--out")
     try:                             # (the waves are opened before the run writes it)
         Path(args.out).mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise MbaError(f"--out {args.out}: cannot make the directory: {exc.strerror}") from None
     s = run(args.scenario, args.backend, seed=args.seed, checkpoint=args.checkpoint,
-            config=args.config, steps=args.steps, learn=not args.no_learn, waves=args.waves,
+            config=args.config, agent=args.agent, steps=args.steps, learn=not args.no_learn, waves=args.waves,
             out_dir=args.out, build_dir=args.build_dir, rewrite=args.sim_verilog)
     rows = [("scenario", s["scenario"]), ("backend", s["backend"]), ("seed", s["seed"]),
             ("reached goal", "yes" if s["reached_goal"] else "no"), ("steps", s["steps"]),
@@ -494,6 +555,9 @@ def _check_run_inputs(args):
         load_checkpoint(args.checkpoint)
     if args.config is not None:
         load_config(args.config)
+    if args.agent is not None:
+        from firmware.declaration import load_declaration
+        load_declaration(args.agent)
 
 
 if __name__ == "__main__":

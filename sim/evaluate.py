@@ -44,7 +44,7 @@ import numpy as np
 from firmware.checkpoint import checkpoint_of, restore
 from hdl.contract.errors import MbaError
 from .cosim.backends import make_agent, parse_decoder
-from .loop import TASK_ROOTS, DecoderDigest, run_episode
+from .loop import DecoderDigest, run_episode, task_root
 from .reference import drive
 from .train import DEFAULT_JITTER, train
 from .world.metrics import RunMetrics
@@ -137,20 +137,22 @@ def policy_decoder(policy):
 
 
 def train_agent(scenario, episodes, seed, decoder=None, protocol=Protocol(), config=None,
-                checkpoint=None):
+                checkpoint=None, agent=None):
     """:func:`sim.train.train` under the protocol's jitter and (the first map's)
     sensors; returns ``(TrainResult, checkpoint of the agent)``. The checkpoint's
     info records the decoder (``train`` does). From a ``checkpoint`` it goes on
-    counting episodes: the agent is the one a single longer training gives."""
+    counting episodes: the agent is the one a single longer training gives.
+    ``agent``: the declaration (default the checkpoint's, else the paper's)."""
     first = scenario[0] if isinstance(scenario, (list, tuple)) else scenario
     sens = protocol.sensors(first)
     res = train(scenario, episodes, seed=seed, config=config, checkpoint=checkpoint,
-                decoder=decoder, start_jitter=protocol.start_jitter,
+                modules=agent, decoder=decoder, start_jitter=protocol.start_jitter,
                 noise_sigma=sens.noise_sigma, dropout=sens.dropout)
     return res, checkpoint_of(res.agent, res.info)
 
 
-def train_policy(policy, scenario, seed, episodes, protocol=Protocol(), config=None):
+def train_policy(policy, scenario, seed, episodes, protocol=Protocol(), config=None,
+                 agent=None):
     """Train ``policy``'s agent with ``seed``; returns ``(checkpoint, seconds)``.
 
     ``untrained`` gets a fresh agent (0 episodes); ``scenario`` may be a list (a mix)."""
@@ -159,7 +161,7 @@ def train_policy(policy, scenario, seed, episodes, protocol=Protocol(), config=N
         raise MbaError("the reference policy is not trained")
     t0 = time.perf_counter()
     _, ck = train_agent(scenario, 0 if policy == "untrained" else episodes, seed, decoder,
-                   protocol, config)
+                        protocol, config, agent=agent)
     return ck, time.perf_counter() - t0
 
 
@@ -205,31 +207,33 @@ def evaluate_starts(checkpoint, cases, protocol=Protocol(), *, policy="arm", bac
         raise MbaError(f"decoder {decoder!r} exists on the model backend only, not on "
                        f"{backend!r}")
     worlds = {}                     # one world per scenario object (two maps may share a name)
-    out, digests = [], []
+    out, digests, roots = [], [], []
     lockstep = backend != "model"   # the digests are only for the RTL's comparison
     for sc, seed, j, learn in cases:
         if id(sc) not in worlds:
             worlds[id(sc)] = protocol.world(sc)
-        agent = make_agent("model", checkpoint.config, decoder=decoder)
+        agent = make_agent("model", checkpoint.config, checkpoint.declaration, decoder=decoder)
         restore(agent, checkpoint)
         digest = DecoderDigest()
-        res = run_episode(agent, worlds[id(sc)], root=TASK_ROOTS[sc.task], learn=learn,
+        root = task_root(agent, sc.task)
+        res = run_episode(agent, worlds[id(sc)], root=root, learn=learn,
                           explore=False, rng=protocol.start_rng(seed, j),
                           on_step=(lambda info, d: digest.add(info.step, d)) if lockstep
                           else None)
         digests.append(digest.hexdigest())
+        roots.append(root)
         out.append(run_record(policy, sc.name, seed, j, learn, res.metrics,
                               sum(res.neurons.values())))
     if backend == "model":
         return out
     from .cosim.episodes_job import run_episodes
     episodes = []
-    for sc, seed, j, learn in cases:
+    for (sc, seed, j, learn), root in zip(cases, roots):
         sens = protocol.sensors(sc)
         episodes.append({"scenario": sc.to_dict(), "noise_sigma": sens.noise_sigma,
                          "dropout": sens.dropout, "start_jitter": list(protocol.start_jitter),
                          "rng": protocol.start_seed(seed, j), "learn": bool(learn),
-                         "root": TASK_ROOTS[sc.task]})
+                         "root": root})
     rtl = run_episodes(backend, checkpoint, episodes, build_root=build_root)
     recs = []
     for k, ((sc, seed, j, learn), got) in enumerate(zip(cases, rtl)):
@@ -263,14 +267,15 @@ def evaluate_reference(scenario, seed, protocol=Protocol(), starts=None):
 
 
 def evaluate_cell(policy, scenario, seed, episodes, protocol=Protocol(), *, train_on=None,
-                  config=None):
+                  config=None, agent=None):
     """Everything the protocol does for one (policy, scenario, seed): train (on
-    ``train_on``, default the scenario itself), then every start with learning on and
-    off. Returns ``(records, train_seconds)``."""
+    ``train_on``, default the scenario itself) the ``agent`` declaration (default the
+    paper's), then every start with learning on and off. Returns ``(records,
+    train_seconds)``."""
     if policy == "reference":
         return evaluate_reference(scenario, seed, protocol), 0.0
     ck, secs = train_policy(policy, train_on if train_on is not None else scenario, seed,
-                            episodes, protocol, config)
+                            episodes, protocol, config, agent)
     recs = []
     for learn in (True, False):
         recs += evaluate_agent(ck, scenario, seed, protocol, learn=learn, policy=policy)

@@ -36,21 +36,26 @@ from pathlib import Path
 
 from firmware.checkpoint import load_checkpoint, restore
 from firmware.config import AgentConfig, load_config
-from firmware.modules import MBA
+from firmware.declaration import declared_modules, load_declaration, paper_declaration
 from firmware.template import Sensation
 from hdl.contract.fileio import atomic_write_bytes, atomic_write_text
 from .world.scenario import load_scenario
 from .world.world import World
 
-__all__ = ["TASK_ROOTS", "sensation_from_info", "agent_shapes", "run_episode", "StepRecord",
-           "EpisodeResult", "DecoderDigest", "trace_csv", "run_with_agent",
-           "load_agent_state", "agent_config"]
+__all__ = ["WHOLE_AGENT_TASK", "task_root", "sensation_from_info", "agent_shapes",
+           "agent_modules", "run_episode", "StepRecord", "EpisodeResult", "DecoderDigest",
+           "trace_csv", "run_with_agent", "load_agent_state", "agent_config"]
 
 #: The eight range finders, in the order of ``trace.csv``'s columns.
 URFS = "ABCDEFGH"
-#: The module that drives the wheel for each scenario task.
-TASK_ROOTS = {"goal_seeking": "goal_seeking", "cruise": "cruise",
-              "safety_ensurance": "safety_ensurance"}
+#: The scenario task that runs the whole agent from its declared root; every other
+#: task (goal_seeking, cruise) runs the module of its name alone.
+WHOLE_AGENT_TASK = "safety_ensurance"
+
+
+def task_root(agent, task):
+    """The module that drives the wheel for a scenario's ``task``."""
+    return agent.root if task == WHOLE_AGENT_TASK else task
 
 
 def sensation_from_info(info):
@@ -61,10 +66,27 @@ def sensation_from_info(info):
                      restart=bool(info.rewound))
 
 
-def agent_shapes(config=None, modules=MBA):
-    """The decoder shape of each module, in declaration order."""
+def agent_modules(agent=None, checkpoint=None):
+    """The agent to build: ``agent`` (a built-in name, a declaration file, a
+    :class:`~firmware.declaration.Declaration` or Python declarations), else the one
+    the checkpoint (a path or a loaded one) was trained with, else the paper's."""
+    if agent is not None:
+        if isinstance(agent, (str, Path)):
+            return load_declaration(agent)
+        return agent
+    if checkpoint is not None:
+        if isinstance(checkpoint, (str, Path)):
+            checkpoint = load_checkpoint(checkpoint)
+        if checkpoint.declaration is not None:
+            return checkpoint.declaration
+    return paper_declaration()
+
+
+def agent_shapes(config=None, modules=None):
+    """The decoder shape of each module, in declaration order (``modules``: a
+    Declaration or Python declarations; default the paper's)."""
     config = config if config is not None else AgentConfig()
-    return [config.module(d.name, d.dims, d.ranges, k).shape for k, d in enumerate(modules)]
+    return [config.module_of(d, k).shape for k, d in enumerate(declared_modules(modules))]
 
 
 @dataclass
@@ -135,7 +157,7 @@ def run_episode(agent, world, *, root=None, learn=True, explore=True, record=Fal
     agent : Agent
     world : World
     root : str, optional
-        The module that drives; default from the scenario's task (:data:`TASK_ROOTS`).
+        The module that drives; default from the scenario's task (:func:`task_root`).
     learn, explore : bool
         Passed to :meth:`Agent.step`.
     record : bool
@@ -149,7 +171,7 @@ def run_episode(agent, world, *, root=None, learn=True, explore=True, record=Fal
     -------
     EpisodeResult
     """
-    root = root or TASK_ROOTS[world.scenario.task]
+    root = root or task_root(agent, world.scenario.task)
     info = world.reset(rng=rng) if reset else world.observe()
     agent.begin_episode()
     names = list(agent.templates)
@@ -268,6 +290,7 @@ def run_with_agent(agent, scenario, *, backend, seed=0, steps=None, learn=True,
     n_steps = max(1, m.steps)
     summary = {
         "scenario": sc.name, "backend": backend, "seed": seed, "task": sc.task,
+        "agent": agent.declaration.name if agent.declaration else "python",
         "learning": bool(learn),
         "reached_goal": bool(m.reached_goal), "steps": int(m.steps), "bumps": int(m.bumps),
         "path_length_cm": round(float(m.path_length), 2),

@@ -4,8 +4,9 @@ This is the oracle of LEARNING-NOTES.md ("Safety ensurance with the policies the
 modules should converge to"): every primitive steers by ``y = sign(expected - phi)``
 towards the expected steering angle that its module's reward asks for, and the mixers
 choose as eqs. (17) and (20) ask. The expected angles and the choices are the
-firmware's (:mod:`firmware.modules`: Table I with its "no obstacle in front" row, ties
-to the URF nearest straight ahead, the vacancy rule of Sec. IV-C), read here rather
+firmware's (:mod:`firmware.modules`, from ``firmware/agents/mba.toml``: Table I with
+its "no obstacle in front" row, ties to the URF nearest straight ahead, the vacancy
+rule of Sec. IV-C), read here rather
 than copied, so that there is one Table I. It shows that each scenario is solvable by
 a reactive controller of the paper's structure, and it is the yardstick (the ceiling)
 of the learned closed loop.

@@ -5,10 +5,13 @@ for the ``model`` and ``amaranth`` backends, inside a cocotb simulation of the
 coprocessor's Verilog for ``icarus`` and ``verilator`` (:mod:`sim.cosim.closed_loop`,
 which calls :func:`sim.loop.run_with_agent` there). Outputs, in the run directory:
 
-``summary.json``  scenario, backend, seed, task, reached_goal, steps, bumps,
-                  path_length_cm, min_clearance_cm, final_goal_distance_cm,
-                  categories (neurons per module), decoder_trace_sha256, wall_s,
-                  steps_per_s, and the decoder cycles and bus accesses per step
+``summary.json``  scenario, backend, seed, task, agent (the declaration's name),
+                  reached_goal, steps, bumps, path_length_cm, min_clearance_cm,
+                  final_goal_distance_cm, categories (neurons per module),
+                  decoder_trace_sha256, wall_s, steps_per_s, and the decoder cycles
+                  and bus accesses per step; on icarus and verilator also
+                  verilog_sha256 (of ``mba verilog --top coprocessor``'s file for the
+                  agent), simulated_verilog and simulated_sha256 (what was compiled)
 ``trace.csv``     one row per step: pose, wheel angle, the eight readings, each
                   module's y, reward and active count
 ``trajectory.png`` the track in the style of the paper's Fig. 8
@@ -21,31 +24,35 @@ from pathlib import Path
 from firmware.agent import Agent
 from hdl.contract.errors import MbaError
 from .cosim.backends import BACKENDS, CountingBus, open_buses
-from .loop import agent_config, agent_shapes, load_agent_state, run_with_agent
+from .loop import agent_config, agent_modules, agent_shapes, load_agent_state, run_with_agent
 
 __all__ = ["run"]
 
 
-def run(scenario, backend="model", *, seed=0, checkpoint=None, config=None, steps=None,
-        learn=True, waves=False, out_dir="runs/run", progress=True, build_dir=None,
-        rewrite="proven"):
+def run(scenario, backend="model", *, seed=0, checkpoint=None, config=None, agent=None,
+        steps=None, learn=True, waves=False, out_dir="runs/run", progress=True,
+        build_dir=None, rewrite="proven"):
     """One closed-loop run; returns the summary dict (see the module docstring).
 
-    ``rewrite``: the Verilog the cocotb backends simulate (:data:`hdl.verilog.REWRITES`;
-    the default, ``proven``, is equivalent to ``mba verilog``'s by a yosys proof)."""
+    ``agent``: the declaration (a built-in name, a file or a Declaration; default the
+    checkpoint's, else the paper's). ``rewrite``: the Verilog the cocotb backends
+    simulate (:data:`hdl.verilog.REWRITES`; the default, ``proven``, is equivalent to
+    ``mba verilog``'s by a yosys proof)."""
     if backend not in BACKENDS:
         raise MbaError(f"unknown backend {backend!r}: choose one of {', '.join(BACKENDS)}")
     if checkpoint is not None and not Path(checkpoint).exists():
         raise MbaError(f"checkpoint {checkpoint} does not exist")
+    decl = agent_modules(agent, checkpoint)
     if backend in ("icarus", "verilator"):
         from .cosim.closed_loop import run_job
         return run_job(backend, scenario, seed=seed, checkpoint=checkpoint, config=config,
-                       steps=steps, learn=learn, waves=waves, out_dir=out_dir,
+                       agent=decl, steps=steps, learn=learn, waves=waves, out_dir=out_dir,
                        build_dir=build_dir, rewrite=rewrite)
     cfg = agent_config(checkpoint, config)
     buses = [CountingBus(b) for b in open_buses(
-        backend, agent_shapes(cfg), waves=str(Path(out_dir) / "waves") if waves else None)]
-    agent = Agent(buses, cfg)
+        backend, agent_shapes(cfg, decl),
+        waves=str(Path(out_dir) / "waves") if waves else None)]
+    agent = Agent(buses, cfg, decl)
     if checkpoint is not None:
         load_agent_state(agent, checkpoint)
     try:

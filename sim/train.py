@@ -17,9 +17,8 @@ import numpy as np
 from hdl.contract.errors import MbaError
 from firmware.checkpoint import Checkpoint, load_checkpoint, restore, save_checkpoint
 from firmware.config import AgentConfig, load_config
-from firmware.modules import MBA
 from .cosim.backends import make_agent
-from .loop import TASK_ROOTS, run_episode
+from .loop import agent_modules, run_episode, task_root
 
 __all__ = ["train", "TrainResult", "DEFAULT_JITTER"]
 
@@ -53,7 +52,7 @@ def _summary(k, scenario, res):
 
 
 def train(scenario, episodes, *, seed=None, config=None, checkpoint=None, backend="model",
-          modules=MBA, bump_mode=None, max_steps=None, start_jitter=DEFAULT_JITTER,
+          modules=None, bump_mode=None, max_steps=None, start_jitter=DEFAULT_JITTER,
           noise_sigma=None, dropout=None, root=None, explore=True, progress=False,
           keep_results=False, out=None, decoder=None):
     """Train an agent for ``episodes`` episodes of ``scenario``.
@@ -73,6 +72,10 @@ def train(scenario, episodes, *, seed=None, config=None, checkpoint=None, backen
     checkpoint : path or Checkpoint, optional
         Resume from it: decoder tables and registers, weights, noise generators.
     backend : {"model", "amaranth"}
+    modules : str, path, Declaration or sequence of Primitive / Composition, optional
+        The agent (``--agent``): a built-in declaration's name, a declaration file, a
+        :class:`~firmware.declaration.Declaration`, or Python declarations. Default:
+        the checkpoint's declaration, else the paper's (``firmware/agents/mba.toml``).
     bump_mode, max_steps, noise_sigma, dropout, start_jitter
         World options (default: the scenario's, and :data:`DEFAULT_JITTER`).
     root : str, optional
@@ -115,12 +118,12 @@ def train(scenario, episodes, *, seed=None, config=None, checkpoint=None, backen
         config = config.with_seed(seed)
     if ck is not None and decoder is None:
         decoder = ck.info.get("decoder")
-    agent = make_agent(backend, config, modules, decoder=decoder)
+    agent = make_agent(backend, config, agent_modules(modules, ck), decoder=decoder)
     if ck is not None:
         restore(agent, ck)
         if config is not ck.config:
             agent.apply_fixed_registers()   # the new T_min, Pr_min, rates; T_ini, LFSR kept
-    roots = [root or TASK_ROOTS[x.task] for x in mix]
+    roots = [root or task_root(agent, x.task) for x in mix]
     for x, r in zip(mix, roots):
         if r not in agent.by_name:
             raise MbaError(f"scenario {x.name}: its task needs module {r!r}, which this agent "

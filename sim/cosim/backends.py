@@ -17,10 +17,11 @@ default and the only one the RTL has) and ``"grid:G"``, the fixed partition of
 
 import re
 
-from firmware.agent import Agent, check_declarations
+from firmware.agent import Agent
 from firmware.config import AgentConfig
+from firmware.declaration import (Declaration, check_declarations, declared_modules,
+                                  paper_declaration)
 from firmware.driver import run_ops
-from firmware.modules import MBA
 from hdl.contract.errors import MbaError
 from ..loop import agent_shapes
 
@@ -43,11 +44,11 @@ def parse_decoder(spec):
                    "input, an integer >= 1 written without leading zeros)")
 
 
-def grid_config(config, cells, modules=MBA):
+def grid_config(config, cells, modules=None):
     """``config`` with every module's decoder just large enough for a grid of ``cells``
     regions per input (the neurons a fixed grid needs; the weights follow)."""
     from hdl.contract.grid import grid_cells
-    for d in modules:
+    for d in declared_modules(modules):
         config = config.with_module(d.name, neurons=max(2, grid_cells(cells, d.dims)))
     return config
 
@@ -84,14 +85,17 @@ def open_buses(backend, shapes, *, waves=None, decoder=None):
     return buses
 
 
-def make_agent(backend="model", config=None, modules=MBA, *, waves=None, decoder=None):
+def make_agent(backend="model", config=None, modules=None, *, waves=None, decoder=None):
     """An :class:`~firmware.agent.Agent` with fresh decoders on ``backend``.
 
-    ``decoder="grid:G"`` (model backend): fixed-grid decoders, each module's sized by
-    :func:`grid_config`."""
+    ``modules``: a :class:`~firmware.declaration.Declaration` or Python declarations
+    (default the paper's). ``decoder="grid:G"`` (model backend): fixed-grid decoders,
+    each module's sized by :func:`grid_config`."""
     config = config if config is not None else AgentConfig()
-    modules = tuple(modules)
-    check_declarations(modules)
+    modules = paper_declaration() if modules is None else modules
+    if not isinstance(modules, Declaration):
+        modules = tuple(modules)
+        check_declarations(modules)
     cells = parse_decoder(decoder)
     if cells is not None:
         config = grid_config(config, cells, modules)

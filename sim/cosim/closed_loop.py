@@ -21,13 +21,19 @@ TOPLEVEL = "mba_coprocessor"
 
 
 def run_job(sim, scenario, *, seed, checkpoint, config, steps, learn, waves, out_dir,
-            build_dir=None, rewrite="proven"):
+            build_dir=None, rewrite="proven", agent=None):
     from hdl.contract.errors import MbaError
     from hdl.verilog import write_coprocessor_verilog
-    from ..loop import agent_config, agent_shapes
+    from ..loop import agent_config, agent_modules, agent_shapes
     from . import runner
     cfg = agent_config(checkpoint, config)
-    shapes = agent_shapes(cfg)
+    from firmware.declaration import Declaration
+    decl = agent_modules(agent, checkpoint)
+    if not isinstance(decl, Declaration):
+        raise MbaError(f"backend {sim}: the agent must be a declaration (a file or a "
+                       "built-in name), not Python declarations: the simulation's process "
+                       "loads it from its data")
+    shapes = agent_shapes(cfg, decl)         # one decoder per declared module
     out = Path(out_dir).resolve()
     out.mkdir(parents=True, exist_ok=True)
     scen = str(Path(scenario).resolve()) if Path(scenario).suffix == ".toml" else scenario
@@ -37,7 +43,8 @@ def run_job(sim, scenario, *, seed, checkpoint, config, steps, learn, waves, out
             "scenario": scen, "seed": seed,
             "checkpoint": str(Path(checkpoint).resolve()) if checkpoint else None,
             "config": str(Path(config).resolve()) if config else None,
-            "steps": steps, "learn": learn, "out_dir": str(out), "backend": sim}))
+            "steps": steps, "learn": learn, "out_dir": str(out), "backend": sim,
+            "agent": decl.to_dict(), "agent_source": decl.source}))
         name = "coprocessor-" + "-".join(runner.shape_id(p) for p in shapes)
         if len(name) > 120:
             import hashlib
@@ -56,7 +63,15 @@ def run_job(sim, scenario, *, seed, checkpoint, config, steps, learn, waves, out
             for f in sorted(Path(built.build_dir).glob("*.fst")) + \
                     sorted(Path(built.build_dir).glob("*.vcd")):
                 shutil.copyfile(f, out / f.name)
-        return json.loads((out / "summary.json").read_text())
+        # which Verilog ran: mba verilog --top coprocessor's file (by its digest), and
+        # the text the simulator compiled (the same with --sim-verilog exact)
+        from hdl.contract.fileio import atomic_write_text
+        summary = json.loads((out / "summary.json").read_text())
+        summary.update(verilog_sha256=built.generated_sha256,
+                       simulated_verilog=built.rewrite,
+                       simulated_sha256=built.simulated_sha256)
+        atomic_write_text(out / "summary.json", json.dumps(summary, indent=1) + "\n")
+        return summary
 
 
 try:
@@ -70,13 +85,14 @@ if cocotb is not None and os.environ.get(JOB_ENV):
         from cocotb.utils import get_sim_time
 
         from firmware.agent import Agent
+        from firmware.declaration import declaration_from_dict
         from ..loop import agent_config, load_agent_state, run_with_agent
         from .testbench import CLOCK_NS, run_firmware
         job = json.loads(Path(os.environ[JOB_ENV]).read_text())
 
         def body(bus):
             cfg = agent_config(job["checkpoint"], job["config"])
-            agent = Agent(bus, cfg)
+            agent = Agent(bus, cfg, declaration_from_dict(job["agent"], job["agent_source"]))
             if job["checkpoint"]:
                 load_agent_state(agent, job["checkpoint"])
             return run_with_agent(

@@ -44,7 +44,7 @@ def run_episodes(sim, checkpoint, episodes, *, build_root=None, rewrite="proven"
     from hdl.verilog import write_coprocessor_verilog
     from ..loop import agent_shapes
     from . import runner
-    shapes = agent_shapes(checkpoint.config)
+    shapes = agent_shapes(checkpoint.config, checkpoint.declaration)
     with tempfile.TemporaryDirectory(prefix="mba-episodes-") as tmp:
         ck = Path(tmp) / "agent.npz"
         save_checkpoint(ck, checkpoint)
@@ -90,7 +90,7 @@ if cocotb is not None and os.environ.get(JOB_ENV):
 
         def body(bus):
             ck = load_checkpoint(job["checkpoint"])
-            agent = Agent(bus, ck.config)
+            agent = Agent(bus, ck.config, ck.declaration)
             results = []
             for ep in job["episodes"]:
                 restore(agent, ck)

@@ -64,13 +64,16 @@ def _checkpoint(node):
     return node[0] if isinstance(node, tuple) else node
 
 
-def train_run(scenarios, episodes, seed, decoder, config, protocol, previous=None):
-    """Train ``episodes`` episodes (more, from ``previous``); ``(checkpoint, seconds)``."""
+def train_run(scenarios, episodes, seed, decoder, config, protocol, previous=None,
+              agent=None):
+    """Train ``episodes`` episodes (more, from ``previous``) of the ``agent``
+    declaration; ``(checkpoint, seconds)``."""
     t0 = time.perf_counter()
     previous = None if previous is None else _checkpoint(previous)
     mix = list(scenarios) if len(scenarios) > 1 else scenarios[0]
     _, ck = train_agent(mix, episodes, seed, decoder, protocol,
-                        config if previous is None else None, checkpoint=previous)
+                        config if previous is None else None, checkpoint=previous,
+                        agent=agent)
     return ck, time.perf_counter() - t0
 
 
@@ -358,7 +361,7 @@ class _Graph:
         fut = self.client.submit(
             train_run, self._scenarios(t.scenario, "train"), t.episodes - done, t.seed,
             t.decoder, self.sweep.configs[t.point], self.sweep.protocol, prev,
-            key=f"train-{t.id}")
+            self.sweep.agent, key=f"train-{t.id}")
         self.trainings[fut] = (t, prev_id)
         self.nodes[t.id] = fut
         return fut

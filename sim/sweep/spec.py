@@ -58,7 +58,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from firmware.config import AgentConfig, config_from_dict, load_config, show_value
-from firmware.modules import MBA
+from firmware.declaration import BUILTIN_AGENTS, load_declaration, paper_declaration
 from hdl.contract.errors import MbaError
 from ..cosim.backends import grid_config, parse_decoder
 from ..evaluate import Protocol, policy_decoder
@@ -82,6 +82,8 @@ SWEEP_KEYS = {
     "backends": "a list of model, icarus, verilator",
     "learning": "a list of true (learning on) and false (off)",
     "config": "a path to an agent configuration file (.toml)",
+    "agent": f"a built-in agent declaration ({', '.join(BUILTIN_AGENTS)}) or a path to an "
+             "agent declaration file (.toml)",
 }
 PROTOCOL_KEYS = {"start_jitter": "[cm, degrees], both >= 0",
                  "noise_sigma": "a number >= 0 (cm)", "dropout": "a number in [0, 1)"}
@@ -208,6 +210,7 @@ class Sweep:
     swept: tuple = ()             # the keys that vary between points, in file order
     digest: str = ""
     text: str = field(repr=False, default="")        # the file as read
+    agent: object = field(repr=False, default=None)  # the Declaration every run trains
 
     @property
     def name(self):
@@ -298,21 +301,22 @@ class Sweep:
         what = {"scenario": [sc.kind, sc.spec if sc.kind != "file" else "", sc.sha256,
                              list(sc.train_maps)],
                 "decoder": decoder, "config": self.configs[point].to_dict(), "seed": seed,
+                **({} if self.agent == paper_declaration() else {"agent": self.agent.digest}),
                 "protocol": [list(p.start_jitter), p.noise_sigma, p.dropout]}
         return hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:16]
 
 
 # ------------------------------------------------------------------------- reading
-def _check_modules(cfg, source):
+def _check_modules(cfg, source, agent):
     """Every ``[modules.NAME]`` of ``cfg`` names a module of the agent, and each
     module's decoder shape and ranges resolve."""
-    names = [m.name for m in MBA]
+    names = [m.name for m in agent.modules]
     for name in cfg.modules:
         if name not in names:
             raise MbaError(f"{source}: [modules.{name}] is not a module of the agent; "
                            f"allowed: {', '.join(names)}")
-    for k, m in enumerate(MBA):
-        cfg.module(m.name, m.dims, m.ranges, k)
+    for k, m in enumerate(agent.modules):
+        cfg.module_of(m, k)
 
 
 def _canonical(value):
@@ -322,8 +326,9 @@ def _canonical(value):
     return json.dumps(value, sort_keys=True, default=str).encode()
 
 
-def load_sweep(path):
-    """Read and check a sweep file; returns a :class:`Sweep`."""
+def load_sweep(path, agent=None):
+    """Read and check a sweep file; returns a :class:`Sweep`. ``agent`` (``mba sweep
+    --agent``): a declaration in place of the file's ``[sweep] agent``."""
     p = Path(path)
     if not p.is_file():
         raise MbaError(f"sweep file {path}: no such file; allowed: a sweep file (.toml, "
@@ -333,11 +338,12 @@ def load_sweep(path):
     except UnicodeDecodeError as exc:
         raise MbaError(f"{path}: not a UTF-8 text file (byte {exc.start}); allowed: a TOML "
                        "sweep file") from None
-    return parse_sweep(text, source=str(path), base_dir=p.resolve().parent)
+    return parse_sweep(text, source=str(path), base_dir=p.resolve().parent, agent=agent)
 
 
-def parse_sweep(text, source="<string>", base_dir="."):
-    """Parse and check sweep TOML ``text``; paths in it are relative to ``base_dir``."""
+def parse_sweep(text, source="<string>", base_dir=".", agent=None):
+    """Parse and check sweep TOML ``text``; paths in it are relative to ``base_dir``
+    (``agent``: see :func:`load_sweep`)."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -347,15 +353,16 @@ def parse_sweep(text, source="<string>", base_dir="."):
                        "too deeply, or a number too long); allowed: a sweep file "
                        "(docs/sweeps.md)") from None
     try:
-        return _Reader(source, Path(base_dir), text).sweep(data)
+        return _Reader(source, Path(base_dir), text, agent).sweep(data)
     except RecursionError:
         raise MbaError(f"{source}: values nested too deeply; allowed: a sweep file "
                        "(docs/sweeps.md)") from None
 
 
 class _Reader:
-    def __init__(self, source, base_dir, text=""):
+    def __init__(self, source, base_dir, text="", agent=None):
         self.text = text
+        self.agent_override = agent
         self.src = source
         self.base_dir = base_dir
         self.files = {}                 # path as written -> sha256 (in the digest)
@@ -391,13 +398,14 @@ class _Reader:
                 and all(isinstance(v, bool) for v in learning)
                 and len(set(learning)) == len(learning)):
             raise self.error("[sweep] learning", learning, SWEEP_KEYS["learning"])
+        self.agent = self.declaration(sw.get("agent"))
         base_cfg = AgentConfig()
         if "config" in sw:
             if not isinstance(sw["config"], str):
                 raise self.error("[sweep] config", sw["config"], SWEEP_KEYS["config"])
             path = self.path(sw["config"], "[sweep] config")
             base_cfg = load_config(path)
-            _check_modules(base_cfg, str(path))
+            _check_modules(base_cfg, str(path), self.agent)
         protocol = self.protocol(data.get("protocol", {}), len(seeds), starts)
         scenarios = self.scenarios(data.get("scenario"))
         points, swept = self.points(data.get("grid", {}), data.get("point", []))
@@ -408,22 +416,39 @@ class _Reader:
                            f"backends); allowed: at most {MAX_RUNS} in one sweep")
         configs = tuple(self.config(base, pt, k, policies) for k, pt in enumerate(points))
         canon = {k: v for k, v in data.items() if k not in ("grid", "point")}
-        canon["sweep"] = {k: v for k, v in sw.items() if k != "description"}
+        canon["sweep"] = {k: v for k, v in sw.items() if k not in ("description", "agent")}
+        if self.agent != paper_declaration():     # the paper's: the digests of before
+            canon["agent"] = self.agent.digest
         # the points in their order (a grid's keys in the file's order make them)
         canon["points"] = [list(p.items()) for p in points]
         digest = hashlib.sha256(_canonical({"sweep": canon, "files": self.files})).hexdigest()
         return Sweep(self.src, desc, seeds, starts, policies, backends, tuple(learning),
                      protocol, base, scenarios, points, configs, swept, digest[:16],
-                     self.text)
+                     self.text, self.agent)
 
-    def path(self, text, where):
+    def declaration(self, value):
+        """The agent every run trains: ``--agent``, else [sweep] agent, else the paper's."""
+        if self.agent_override is not None:
+            return load_declaration(self.agent_override)
+        if value is None:
+            return paper_declaration()
+        if not isinstance(value, str):
+            raise self.error("[sweep] agent", value, SWEEP_KEYS["agent"])
+        if value in BUILTIN_AGENTS:
+            return load_declaration(value)
+        return load_declaration(self.path(value, "[sweep] agent", record=False))
+
+    def path(self, text, where, record=True):
+        """The file ``text`` names, relative to the sweep file; ``record``: its bytes
+        count in the digest (an agent declaration counts by its own digest)."""
         p = Path(text)
         if not p.is_absolute():
             p = self.base_dir / p
         if not p.is_file():
             raise MbaError(f"{self.src}: {where} = {show_value(text)}: no such file (looked "
                            f"for {p}); allowed: a path relative to the sweep file")
-        self.files[text] = hashlib.sha256(p.read_bytes()).hexdigest()
+        if record:
+            self.files[text] = hashlib.sha256(p.read_bytes()).hexdigest()
         return p
 
     def seeds(self, v):
@@ -593,12 +618,12 @@ class _Reader:
             t[parts[-1]] = value
         source = f"{self.src} point {k} {json.dumps(point, default=str)}"
         cfg = config_from_dict(d, source=source)
-        _check_modules(cfg, source)
+        _check_modules(cfg, source, self.agent)
         for policy in policies:                 # a fixed grid resizes every decoder
             cells = parse_decoder(policy_decoder(policy))
             if cells is not None:
                 try:
-                    _check_modules(grid_config(cfg, cells), source)
+                    _check_modules(grid_config(cfg, cells, self.agent), source, self.agent)
                 except MbaError as exc:
                     raise MbaError(f"{source}: policy {policy}: {exc}") from None
         return cfg

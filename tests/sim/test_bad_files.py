@@ -496,3 +496,46 @@ def test_load_sweep_raises_only_mba_error(tmp_path, data):
         load_sweep(f).runs()                   # read, checked, and expanded
     except MbaError as exc:
         assert "\n" not in str(exc) and str(f) in str(exc)
+
+
+# ---------------------------------------------------------------------- agent declarations
+DECLARATION_TEXT = open("examples/corridor_following.toml").read()
+DECLARATION_DOC = __import__("tomllib").loads(DECLARATION_TEXT)
+DECLARATION_FILES = toml_files(DECLARATION_TEXT, DECLARATION_DOC)
+#: A sensation with every reading and angle at once, to evaluate what a file declares.
+PROBE = __import__("firmware").Sensation((60.0, 100.0, 660.0, 250.0, 300.0, 20.0, 660.0, 0.0),
+                                         -30.0, 400.0, 10.0)
+
+
+@hsettings("direct")
+@given(data=DECLARATION_FILES)
+def test_load_declaration_raises_only_mba_error(tmp_path, data):
+    """Whatever a declaration file holds, it loads and every module it declares
+    computes its inputs, reward and oracle (numbers) on a sensation, or it is one line."""
+    from firmware.declaration import load_declaration
+    from firmware.template import Moment
+    f = tmp_path / "agent.toml"
+    f.write_bytes(data)
+    try:
+        d = load_declaration(f)
+    except MbaError as exc:
+        assert "\n" not in str(exc) and str(f) in str(exc)
+        return
+    senses = AgentConfig().senses
+    make_agent("model", None, d)                   # every module resolves its shape
+    for m in d.modules:
+        assert all(isinstance(x, (int, float)) for x in m.inputs(PROBE, senses))
+        before, after = Moment(PROBE, 1.0), Moment(PROBE, -1.0 if m.judges == "choice" else None)
+        assert m.reward(before, after, senses) in (0.0, -1.0)
+        if m.oracle is not None:
+            assert isinstance(m.oracle(PROBE, senses), (int, float))
+
+
+@hsettings("cli")
+@given(data=DECLARATION_FILES)
+def test_mba_run_reads_any_declaration(tmp_path, capsys, data):
+    f = tmp_path / "agent.toml"
+    f.write_bytes(data)
+    rc = main(["run", "--scenario", "open_place", "--agent", str(f), "--steps", "3",
+               "--out", str(tmp_path / "run"), "--force"])
+    assert_one_line_or_success(rc, capsys)

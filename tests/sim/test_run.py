@@ -53,7 +53,7 @@ def test_run_errors(tmp_path, capsys):
     assert "unknown backend 'fpga'" in capsys.readouterr().err
     assert main(["run", "--scenario", "two_rooms", "--checkpoint", str(tmp_path / "no.npz"),
                  "--out", str(tmp_path)]) == 2
-    assert "does not exist" in capsys.readouterr().err
+    assert "no such checkpoint file" in capsys.readouterr().err
     assert main(["run", "--scenario", "nowhere", "--out", str(tmp_path)]) == 2
     assert capsys.readouterr().err.count("\n") == 1
 

@@ -367,6 +367,37 @@ def test_a_local_cluster_that_fails_to_start_is_tried_again(tmp_path, capsys, mo
     assert not (tmp_path / "new").exists()           # nothing written
 
 
+def test_a_sweep_of_a_declared_agent(tmp_path, capsys):
+    """``--agent`` or ``[sweep] agent``: every run trains that declaration; its digest is
+    the sweep's; its modules' keys may be swept."""
+    from firmware.checkpoint import load_checkpoint
+    seven = ROOT / "examples" / "corridor_following.toml"
+    text = SMALL.replace("seeds = 3", "seeds = 1").replace("[0.03, 0.05]", "[0.05]") \
+        .replace('[[scenario]]\nname = "simple_workspace"\nepisodes = 1\n', "")
+    paper = parse_sweep(text, base_dir=tmp_path)
+    s = parse_sweep(text, base_dir=tmp_path, agent=str(seven))
+    (tmp_path / "seven.toml").write_bytes(seven.read_bytes())
+    named = parse_sweep(text.replace("[sweep]\n", '[sweep]\nagent = "seven.toml"\n'),
+                        base_dir=tmp_path)
+    assert s.agent.name == named.agent.name == "corridor_following"
+    assert s.digest == named.digest != paper.digest
+    assert parse_sweep(text.replace("[sweep]\n", '[sweep]\nagent = "mba"\n'),
+                       base_dir=tmp_path).digest == paper.digest
+    swept = text.replace('"learning.t_min" = [0.05]', '"modules.corridor_following.neurons" = [64]')
+    assert parse_sweep(swept, base_dir=tmp_path, agent=str(seven)).configs[0] \
+        .modules["corridor_following"]["neurons"] == 64
+    path = write(tmp_path, swept)
+    assert main(["sweep", str(path), "--plan"]) == 2
+    assert "[modules.corridor_following] is not a module of the agent" in \
+        capsys.readouterr().err
+    res = run_sweep(s, tmp_path / "out", workers=1, progress=False, log=lambda m: None)
+    assert len(res.done) == 1 and not res.failed
+    (ck_path,) = (tmp_path / "out" / "checkpoints").glob("*.npz")
+    assert load_checkpoint(ck_path).declaration == s.agent
+    run = json.loads((tmp_path / "out" / res.done[0] / "run.json").read_text())
+    assert list(run["neurons"]) == [m.name for m in s.agent.modules]
+
+
 # ---------------------------------------------------------------- failures, Ctrl-C
 def dying_evaluate(run, *args, **kwargs):
     """The real run task, except that run ...s1 kills its worker process."""
