@@ -436,15 +436,17 @@ _KIND_TEXT = {
 }
 
 
-def learning_table(source, where, table, module):
-    """Validate one [learning] (``module`` False) or [modules.NAME] table; return it."""
-    return _learning_table(source, where, table, module)
+def learning_table(source, where, table, module, extra=None):
+    """Validate one [learning] (``module`` False) or [modules.NAME] table; return it.
+    ``extra``: the module-only keys allowed (default all of :data:`MODULE_ONLY_KEYS`)."""
+    return _learning_table(source, where, table, module, extra)
 
 
-def _learning_table(source, where, table, module):
+def _learning_table(source, where, table, module, extra=None):
     if not isinstance(table, dict):
         raise MbaError(f"{source}: {where} must be a table")
-    allowed = list(LEARNING_KEYS) + (list(MODULE_ONLY_KEYS) if module else [])
+    allowed = list(LEARNING_KEYS) + (list(MODULE_ONLY_KEYS if extra is None else extra)
+                                     if module else [])
     out = {}
     for key, value in table.items():
         if key not in allowed:

@@ -39,6 +39,7 @@ import json
 from pathlib import Path
 
 from hdl.contract.errors import MbaError
+from hdl.contract.params import normaliser_scale
 from .config import AgentConfig, learning_table, parse_toml, read_toml_text, show_value
 from .template import Composition, Primitive
 from .vocabulary import (NAMES, REWARD_RULES, SENSES_NAMES, Expression, RuleTable,
@@ -53,6 +54,9 @@ BUILTIN_DIR = Path(__file__).resolve().parent / "agents"
 BUILTIN_AGENTS = {"mba": BUILTIN_DIR / "mba.toml"}
 #: The mixers a composition may name (eqs. 16 and 19: two children).
 MIXERS = {"pair": 2}
+#: Most modules of an agent: the coprocessor's decoder windows below its global one
+#: (``hdl.coprocessor.MAX_DECODERS``; a test holds the two equal).
+MAX_MODULES = 15
 
 _TOP = ("agent", "module")
 _AGENT_KEYS = ("name", "root", "doc")
@@ -216,6 +220,9 @@ def declaration_from_dict(data, source="<dict>"):
     tables = data.get("module")
     if not isinstance(tables, list) or not tables or not all(isinstance(t, dict) for t in tables):
         raise MbaError(f"{source}: no modules; allowed: one [[module]] table per module")
+    if len(tables) > MAX_MODULES:
+        raise MbaError(f"{source}: {len(tables)} modules; allowed: 1 to {MAX_MODULES} (one "
+                       "decoder each on the coprocessor)")
     mods, canon = [], []
     for k, table in enumerate(tables):
         decl, entry = _module(source, k, table)
@@ -293,14 +300,18 @@ def _module(source, k, table):
     learning = table.get("learning", {})
     if not isinstance(learning, dict):
         raise MbaError(f"{at}: learning must be a table of configuration keys")
-    if "ranges" in learning:
-        raise MbaError(f"{at}: learning.ranges is not allowed; allowed: ranges as a field "
-                       "of the module")
-    learning = learning_table(source, f"module {name}: learning", learning, True)
+    learning = learning_table(source, f"module {name}: learning", learning, True,
+                              extra=("lfsr_seed",))
     try:                        # the shape it sets, on the built-in defaults
-        AgentConfig().module(name, len(exprs), ranges, 0, learning)
+        shape = AgentConfig().module(name, len(exprs), ranges, 0, learning).shape
     except MbaError as exc:
         raise MbaError(f"{at}: learning: {str(exc).split(': ', 2)[-1]}") from None
+    for j, (lo, hi) in enumerate(ranges):
+        try:                    # the normaliser's gain register must hold the range's gain
+            normaliser_scale(lo, hi, shape.width)
+        except MbaError as exc:
+            raise MbaError(f"{at}: ranges[{j}] = [{lo}, {hi}]: {exc}; allowed: a wider range "
+                           "(or a smaller width)") from None
     children = table.get("children")
     mixer = table.get("mixer")
     entry = {"name": name, "kind": kind, "doc": doc, "inputs": [e.text for e in exprs],
@@ -333,6 +344,9 @@ def _module(source, k, table):
                        f"a list of {want} module names (mixer {mixer})")
     if name in children:
         raise MbaError(f"{at}: children: a composition cannot mix itself")
+    if len(set(children)) != len(children):
+        raise MbaError(f"{at}: children = {show_value(children)} is not allowed; allowed: "
+                       f"{want} different modules")
     entry["children"] = list(children)
     entry["mixer"] = mixer
     return Composition(name, inputs_fn, reward, children=tuple(children), **common), entry

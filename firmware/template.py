@@ -293,7 +293,11 @@ class PrimitiveTemplate:
         lo, hi = self._raw_lim
         out = []
         for k, x in enumerate(self.decl.inputs(s, self.senses)):
-            if not math.isfinite(x):
+            try:
+                finite = math.isfinite(x)
+            except OverflowError:               # an integer beyond float (Python inputs)
+                finite = False
+            if not finite:
                 raise MbaError(f"module {self.name}: input {k} is {x}, not a finite number; "
                                "allowed: inputs that stay finite (see its declaration)")
             x = int(round(x))

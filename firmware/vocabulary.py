@@ -123,6 +123,10 @@ _NODES = (ast.Expression, ast.BinOp, ast.UnaryOp, ast.BoolOp, ast.Compare, ast.I
           ast.Eq, ast.NotEq)
 _ALLOWED_TEXT = ("numbers, the names of docs/agents.md, + - *, comparisons, and/or/not, "
                  "X if C else Y, min max abs clip sign")
+#: Longest expression text, and most syntax nodes in one: what a module's rule needs
+#: is a few dozen; the limits keep checking and evaluation cheap.
+MAX_TEXT = 2000
+MAX_NODES = 400
 
 
 class Expression:
@@ -147,16 +151,34 @@ class Expression:
             if not _finite_number(text):
                 raise MbaError(f"{where} = {text} is not allowed; allowed: a finite number")
             text = repr(float(text)) if isinstance(text, float) else str(text)
+        if len(text) > MAX_TEXT:
+            raise MbaError(f"{where} = {_show(text)} is {len(text)} characters long; allowed: "
+                           f"at most {MAX_TEXT}")
         try:
             tree = ast.parse(text.strip(), mode="eval")
+            nodes = list(ast.walk(tree))
+            if len(nodes) > MAX_NODES:
+                raise MbaError(f"{where} = {_show(text)} has {len(nodes)} terms and operators; "
+                               f"allowed: at most {MAX_NODES}")
+            self._check(tree, nodes, text, where, names, expected)
+            self.text = ast.unparse(tree)
+            self._code = compile(tree, f"<{where}>", "eval")
         except SyntaxError as exc:
             raise MbaError(f"{where} = {_show(text)} is not an expression ({exc.msg}); "
                            f"allowed: {_ALLOWED_TEXT}") from None
         except (ValueError, RecursionError, MemoryError):
-            raise MbaError(f"{where} = {_show(text)} is not an expression; allowed: "
-                           f"{_ALLOWED_TEXT}") from None
+            raise MbaError(f"{where} = {_show(text)} is not an expression (nested too deeply "
+                           f"or too long); allowed: {_ALLOWED_TEXT}") from None
+        self.where = where
+        self._getters = tuple((n, expected if n == "expected" else _SENSED[n])
+                              for n in self.used)
+        self._globals = {"__builtins__": {}, **{k: f for k, (f, _) in FUNCTIONS.items()}}
+
+    def _check(self, tree, nodes, text, where, names, expected):
+        """Every node against the whitelist; sets ``used``, the names it reads."""
+        callees = {id(n.func) for n in nodes if isinstance(n, ast.Call)}
         used = []
-        for node in ast.walk(tree):
+        for node in nodes:
             if not isinstance(node, _NODES):
                 raise MbaError(f"{where} = {_show(text)}: {_node_text(node)} is not allowed; "
                                f"allowed: {_ALLOWED_TEXT}")
@@ -174,7 +196,7 @@ class Expression:
                     raise MbaError(f"{where} = {_show(text)}: {fn} takes "
                                    f"{lo if lo == hi else f'{lo} or more'} arguments, not "
                                    f"{len(node.args)}")
-            elif isinstance(node, ast.Name) and not _is_callee(tree, node):
+            elif isinstance(node, ast.Name) and id(node) not in callees:
                 if node.id not in names:
                     extra = ("; this module declares no expected value" if
                              node.id == "expected" else "")
@@ -185,15 +207,15 @@ class Expression:
                                    "no expected value")
                 if node.id not in used:
                     used.append(node.id)
-        self.text = ast.unparse(tree)
         self.used = tuple(used)
-        self._code = compile(tree, f"<{where}>", "eval")
-        self._getters = tuple((n, expected if n == "expected" else _SENSED[n]) for n in used)
-        self._globals = {"__builtins__": {}, **{k: f for k, (f, _) in FUNCTIONS.items()}}
 
     def __call__(self, s, senses):
         env = {n: get(s, senses) for n, get in self._getters}
-        return eval(self._code, self._globals, env)   # noqa: S307 - whitelisted tree
+        try:
+            return float(eval(self._code, self._globals, env))   # noqa: S307 - whitelisted
+        except OverflowError:       # a product of large integer constants
+            raise MbaError(f"{self.where} = {_show(self.text)} gives a number too large "
+                           "for a float; allowed: expressions that stay finite") from None
 
     def __repr__(self):
         return f"Expression({self.text!r})"
@@ -206,10 +228,6 @@ def _finite_number(v):
         return math.isfinite(v) and abs(v) < 1e300
     except OverflowError:
         return False
-
-
-def _is_callee(tree, name):
-    return any(isinstance(n, ast.Call) and n.func is name for n in ast.walk(tree))
 
 
 def _node_text(node):
@@ -251,7 +269,7 @@ class RuleTable:
         if not isinstance(angles, list) or len(angles) != 5:
             raise MbaError(f"{where}.angles = {_show(angles)} is not allowed; allowed: five "
                            "entries, for A..E, each a number or an expression")
-        self.select = select
+        self.select, self.where, self.text = select, where, "a rule table"
         self.angles = tuple(Expression(a, f"{where}.angles[{k}]") for k, a in enumerate(angles))
         self.clear = None if table.get("clear") is None else \
             Expression(table["clear"], f"{where}.clear")
@@ -270,21 +288,31 @@ class RuleTable:
 
 
 # ----------------------------------------------------------------------- reward rules
+def _finite(value, expr):
+    if not math.isfinite(value):
+        raise MbaError(f"{expr.where} = {_show(expr.text)} is {value}; allowed: expressions "
+                       "that stay finite")
+    return value
+
+
 def change_reward(quantity, tolerance):
     """Eqs. (12) and (15): the change of |quantity| from before the action to after it."""
     def reward(before, after, senses):
-        now = abs(quantity(after.sensation, senses))
-        prev = abs(quantity(before.sensation, senses))
-        return step_reward(now, prev, tolerance(None, senses), senses.u_zero)
+        now = abs(_finite(quantity(after.sensation, senses), quantity))
+        prev = abs(_finite(quantity(before.sensation, senses), quantity))
+        return step_reward(now, prev, _finite(tolerance(None, senses), tolerance),
+                           senses.u_zero)
     return reward
 
 
 def expected_output_reward(expected, tolerance):
     """Eqs. (17)-(20): eps = |E[Y] - y| of the choice against the choice before."""
     def reward(before, after, senses):
-        now = abs(expected(after.sensation, senses) - after.y)
-        prev = None if before is None else abs(expected(before.sensation, senses) - before.y)
-        return step_reward(now, prev, tolerance(None, senses), senses.u_zero)
+        now = abs(_finite(expected(after.sensation, senses), expected) - after.y)
+        prev = None if before is None else \
+            abs(_finite(expected(before.sensation, senses), expected) - before.y)
+        return step_reward(now, prev, _finite(tolerance(None, senses), tolerance),
+                           senses.u_zero)
     return reward
 
 

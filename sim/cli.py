@@ -95,6 +95,11 @@ def _with_agent(inner):
                            "declaration or the configuration)")
         decl = load_declaration(args.agent)
         cfg = load_config(args.config) if args.config is not None else AgentConfig()
+        names = [m.name for m in decl.modules]
+        for name in cfg.modules:
+            if name not in names:
+                raise MbaError(f"{cfg.source}: [modules.{name}] is not a module of the agent "
+                               f"{decl.name}; modules: {', '.join(names)}")
         # the shapes only: the learning registers keep their reset values (the firmware
         # writes them), so --agent mba is the default coprocessor, byte for byte
         args.agent_decoders = agent_shapes(cfg, decl)

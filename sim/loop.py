@@ -38,6 +38,7 @@ from firmware.checkpoint import load_checkpoint, restore
 from firmware.config import AgentConfig, load_config
 from firmware.declaration import declared_modules, load_declaration, paper_declaration
 from firmware.template import Sensation
+from hdl.contract.errors import MbaError
 from hdl.contract.fileio import atomic_write_bytes, atomic_write_text
 from .world.scenario import load_scenario
 from .world.world import World
@@ -55,7 +56,12 @@ WHOLE_AGENT_TASK = "safety_ensurance"
 
 def task_root(agent, task):
     """The module that drives the wheel for a scenario's ``task``."""
-    return agent.root if task == WHOLE_AGENT_TASK else task
+    if task == WHOLE_AGENT_TASK:
+        return agent.root
+    if task not in agent.by_name:
+        raise MbaError(f"the scenario's task {task!r} runs module {task!r} alone, which this "
+                       f"agent does not have; its modules: {', '.join(agent.by_name)}")
+    return task
 
 
 def sensation_from_info(info):
@@ -266,6 +272,7 @@ def run_with_agent(agent, scenario, *, backend, seed=0, steps=None, learn=True,
     """
     from .world.plot import figure_bytes, plot_run
     sc = load_scenario(scenario)
+    root = task_root(agent, sc.task)          # before the bar: a bad task is one line
     world = World(sc, seed=seed, max_steps=steps)
     digest = DecoderDigest()
     bar = None
@@ -282,7 +289,7 @@ def run_with_agent(agent, scenario, *, backend, seed=0, steps=None, learn=True,
     bus0 = bus_counter() if bus_counter else None
     cyc0 = cycle_counter() if cycle_counter else None
     t0 = time.perf_counter()
-    result = run_episode(agent, world, learn=learn, record=True, on_step=on_step)
+    result = run_episode(agent, world, root=root, learn=learn, record=True, on_step=on_step)
     wall = time.perf_counter() - t0
     if bar is not None:
         bar.close()

@@ -43,12 +43,17 @@ def run(scenario, backend="model", *, seed=0, checkpoint=None, config=None, agen
     if checkpoint is not None and not Path(checkpoint).exists():
         raise MbaError(f"checkpoint {checkpoint} does not exist")
     decl = agent_modules(agent, checkpoint)
+    cfg = agent_config(checkpoint, config)
     if backend in ("icarus", "verilator"):
         from .cosim.closed_loop import run_job
+        # the agent set up on the model first: a mismatch of the declaration, the
+        # configuration and the checkpoint is one line before any build
+        probe = Agent(open_buses("model", agent_shapes(cfg, decl)), cfg, decl)
+        if checkpoint is not None:
+            load_agent_state(probe, checkpoint)
         return run_job(backend, scenario, seed=seed, checkpoint=checkpoint, config=config,
                        agent=decl, steps=steps, learn=learn, waves=waves, out_dir=out_dir,
                        build_dir=build_dir, rewrite=rewrite)
-    cfg = agent_config(checkpoint, config)
     buses = [CountingBus(b) for b in open_buses(
         backend, agent_shapes(cfg, decl),
         waves=str(Path(out_dir) / "waves") if waves else None)]

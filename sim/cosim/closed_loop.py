@@ -39,7 +39,9 @@ def run_job(sim, scenario, *, seed, checkpoint, config, steps, learn, waves, out
     scen = str(Path(scenario).resolve()) if Path(scenario).suffix == ".toml" else scenario
     with tempfile.TemporaryDirectory(prefix="mba-run-") as tmp:
         job = Path(tmp) / "job.json"
+        result, error = Path(tmp) / "result.json", Path(tmp) / "error.txt"
         job.write_text(json.dumps({
+            "result": str(result), "error": str(error),
             "scenario": scen, "seed": seed,
             "checkpoint": str(Path(checkpoint).resolve()) if checkpoint else None,
             "config": str(Path(config).resolve()) if config else None,
@@ -58,7 +60,14 @@ def run_job(sim, scenario, *, seed, checkpoint, config, steps, learn, waves, out
                        extra_env={JOB_ENV: str(job), **runner.JOB_LOG_ENV},
                        waves=waves)
         except SystemExit:
+            if error.exists():          # the job's own one line
+                raise MbaError(error.read_text().strip()) from None
             raise MbaError(f"the {sim} co-simulation failed; its log is above") from None
+        # the job says how it ended, whatever the runner made of it
+        if error.exists():
+            raise MbaError(error.read_text().strip())
+        if not result.exists():
+            raise MbaError(f"the {sim} co-simulation wrote no result; its log is above")
         if waves:
             for f in sorted(Path(built.build_dir).glob("*.fst")) + \
                     sorted(Path(built.build_dir).glob("*.vcd")):
@@ -66,7 +75,7 @@ def run_job(sim, scenario, *, seed, checkpoint, config, steps, learn, waves, out
         # which Verilog ran: mba verilog --top coprocessor's file (by its digest), and
         # the text the simulator compiled (the same with --sim-verilog exact)
         from hdl.contract.fileio import atomic_write_text
-        summary = json.loads((out / "summary.json").read_text())
+        summary = json.loads(result.read_text())
         summary.update(verilog_sha256=built.generated_sha256,
                        simulated_verilog=built.rewrite,
                        simulated_sha256=built.simulated_sha256)
@@ -90,15 +99,25 @@ if cocotb is not None and os.environ.get(JOB_ENV):
         from .testbench import CLOCK_NS, run_firmware
         job = json.loads(Path(os.environ[JOB_ENV]).read_text())
 
+        from hdl.contract.errors import MbaError
+        from hdl.contract.fileio import atomic_write_text
+
         def body(bus):
-            cfg = agent_config(job["checkpoint"], job["config"])
-            agent = Agent(bus, cfg, declaration_from_dict(job["agent"], job["agent_source"]))
-            if job["checkpoint"]:
-                load_agent_state(agent, job["checkpoint"])
-            return run_with_agent(
-                agent, job["scenario"], backend=job["backend"], seed=job["seed"],
-                steps=job["steps"], learn=job["learn"], out_dir=job["out_dir"],
-                bus_counter=lambda: bus.accesses,
-                cycle_counter=lambda: get_sim_time("ns") / CLOCK_NS)
+            try:
+                cfg = agent_config(job["checkpoint"], job["config"])
+                agent = Agent(bus, cfg, declaration_from_dict(job["agent"],
+                                                              job["agent_source"]))
+                if job["checkpoint"]:
+                    load_agent_state(agent, job["checkpoint"])
+                summary = run_with_agent(
+                    agent, job["scenario"], backend=job["backend"], seed=job["seed"],
+                    steps=job["steps"], learn=job["learn"], out_dir=job["out_dir"],
+                    bus_counter=lambda: bus.accesses,
+                    cycle_counter=lambda: get_sim_time("ns") / CLOCK_NS)
+            except MbaError as exc:        # the caller's one line
+                atomic_write_text(job["error"], str(exc))
+                raise
+            atomic_write_text(job["result"], json.dumps(summary))
+            return summary
 
         await run_firmware(dut, body)

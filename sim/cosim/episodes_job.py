@@ -44,6 +44,9 @@ def run_episodes(sim, checkpoint, episodes, *, build_root=None, rewrite="proven"
     from hdl.verilog import write_coprocessor_verilog
     from ..loop import agent_shapes
     from . import runner
+    if checkpoint.declaration is None:
+        raise MbaError(f"{checkpoint.source}: trained with Python declarations; the {sim} "
+                       "job loads its agent from data: allowed: an agent declared in a file")
     shapes = agent_shapes(checkpoint.config, checkpoint.declaration)
     with tempfile.TemporaryDirectory(prefix="mba-episodes-") as tmp:
         ck = Path(tmp) / "agent.npz"

@@ -230,6 +230,21 @@ BAD = [
     (edit('name = "goal_seeking"', 'name = "goal seeking"'),
      "module 1: name = 'goal seeking' is not allowed; allowed: an identifier"),
     ("[agent]\nname = 'empty'\n", "no modules; allowed: one [[module]] table per module"),
+    (edit('expected = "clip(-alpha, -40, 40)"', 'expected = "' + "-" * 600 + 'alpha"'),
+     "module goal_seeking: expected = '------"),
+    (edit('expected = "clip(-alpha, -40, 40)"', 'expected = "' + "alpha and " * 400 + 'phi"'),
+     "characters long; allowed: at most 2000"),
+    (edit("ranges = [[-90, 90], [-40, 40]]", "ranges = [[-90, 90], [0, 1]]"),
+     "module goal_seeking: ranges[1] = [0, 1]: normaliser range 0:1 is too narrow"),
+    (edit('children = ["obstacle_avoiding", "vacancy_pursuing"]',
+          'children = ["obstacle_avoiding", "obstacle_avoiding"]'),
+     "module cruise: children = ['obstacle_avoiding', 'obstacle_avoiding'] is not allowed; "
+     "allowed: 2 different modules"),
+    (BASE + "".join(f'\n[[module]]\nname = "extra{k}"\nkind = "primitive"\ninputs = ["phi"]\n'
+                    f'ranges = [[-40, 40]]\nreward = {{ rule = "change", quantity = "phi" }}\n'
+                    for k in range(11)), "16 modules; allowed: 1 to 15"),
+    (edit(GS, GS + "\nlearning = { ranges = [[0, 1]] }"),
+     "module goal_seeking: learning unknown key 'ranges'"),
     (edit("[agent]", "[agent"), "not valid TOML"),
 ]
 
@@ -272,3 +287,39 @@ def test_a_configuration_of_other_modules_is_refused(tmp_path, capsys):
                  "--agent", "examples/corridor_following.toml", "--out", str(ck),
                  "--quiet"]) == 0
     assert load_checkpoint(ck).config.modules["corridor_following"]["neurons"] == 64
+
+
+def test_a_run_that_overflows_is_one_line(tmp_path, capsys):
+    """Integer constants are bounded, their products are not: an input that leaves the
+    floats stops the run with one line naming the module and the field."""
+    path = tmp_path / "big.toml"
+    path.write_text(edit('inputs = ["clip(alpha, -alpha_clip, alpha_clip)", "phi"]',
+                         'inputs = ["1' + "0" * 200 + ' * 1' + "0" * 200 + ' * alpha", "phi"]'))
+    assert main(["run", "--scenario", "two_rooms", "--agent", str(path), "--steps", "3",
+                 "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "module goal_seeking: inputs[0] = " in err[0] and \
+        "gives a number too large for a float" in err[0], err
+
+
+def test_a_task_the_agent_cannot_run_is_one_line(tmp_path, capsys):
+    """open_place's task runs goal seeking alone: an agent without it says so."""
+    path = tmp_path / "no_gs.toml"
+    text = BASE.replace('children = ["goal_seeking", "cruise"]',
+                        'children = ["vacancy_pursuing", "cruise"]')
+    text = text.replace('children = ["obstacle_avoiding", "vacancy_pursuing"]',
+                        'children = ["obstacle_avoiding", "oa2"]')
+    text = text.replace('name = "goal_seeking"', 'name = "oa2"')
+    path.write_text(text)
+    assert main(["run", "--scenario", "open_place", "--agent", str(path), "--steps", "3",
+                 "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["mba: error: the scenario's task 'goal_seeking' runs module 'goal_seeking' "
+                   "alone, which this agent does not have; its modules: oa2, "
+                   "obstacle_avoiding, vacancy_pursuing, cruise, safety_ensurance"], err
+
+
+def test_the_module_limit_is_the_coprocessors():
+    from firmware.declaration import MAX_MODULES
+    from hdl.coprocessor import MAX_DECODERS
+    assert MAX_MODULES == MAX_DECODERS

@@ -88,10 +88,13 @@ def test_verilog_of_an_agent_has_a_decoder_per_module_in_its_shape(tmp_path, cap
      "--config sets the decoders of an agent's coprocessor; give --agent with it"),
     (["verilog", "--top", "coprocessor", "--agent", "nine", "-o", "x.v"],
      "agent 'nine' is not allowed"),
+    (["verilog", "--top", "coprocessor", "--agent", "mba", "--config", "c.toml", "-o", "x.v"],
+     "c.toml: [modules.travel] is not a module of the agent mba"),
 ])
 def test_agent_options_of_the_hardware_commands(tmp_path, capsys, monkeypatch, argv, words):
     monkeypatch.chdir(tmp_path)
     shutil.copytree(ROOT / "examples", tmp_path / "examples")
+    (tmp_path / "c.toml").write_text("[modules.travel]\nneurons = 64\n")
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and words in err, err
@@ -113,3 +116,23 @@ def test_synth_says_whether_a_declared_mba_fits(tmp_path, capsys):
     assert r["fits_xc2v2000"] is True and r["agent"] == "corridor_following"
     assert len(r["modules"]) == len(r["decoders"]) == 7
     assert all(d["neurons"] == 16 for d in r["decoders"])
+
+
+def test_a_failure_inside_the_simulation_is_one_line_and_keeps_the_last_run(tmp_path, capsys):
+    """An input that overflows at the first step fails inside the cocotb job: one line
+    (the job's own), and the summary of the run before stays as it was."""
+    text = open(SEVEN).read().replace(
+        'inputs = ["clip(alpha, -alpha_clip, alpha_clip)", "phi"]',
+        'inputs = ["1' + "0" * 200 + ' * 1' + "0" * 200 + ' * alpha", "phi"]')
+    agent = tmp_path / "big.toml"
+    agent.write_text(text)
+    out = tmp_path / "run"
+    assert main(["run", "--scenario", "two_rooms", "--steps", "3", "--out", str(out)]) == 0
+    before = (out / "summary.json").read_bytes()
+    capsys.readouterr()
+    assert main(["run", "--scenario", "two_rooms", "--agent", str(agent), "--backend",
+                 "icarus", "--steps", "3", "--out", str(out), "--force"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("mba: error: ") and \
+        "module goal_seeking: inputs[0] = " in err[-1] and "too large" in err[-1], err[-1]
+    assert (out / "summary.json").read_bytes() == before
