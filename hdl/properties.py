@@ -25,8 +25,8 @@ from amaranth.lib import wiring
 from .bus import SLVERR, AxiLiteSlave
 from .contract.errors import MbaError
 
-__all__ = ["AxiLiteSlaveProperties", "DecoderProperties", "BusyWriteProperties", "check",
-           "sby_available"]
+__all__ = ["AxiLiteSlaveProperties", "DecoderProperties", "BusyWriteProperties",
+           "ResetProperties", "check", "sby_available"]
 
 
 def _held(m, valid, ready, payload, name):
@@ -398,4 +398,74 @@ class BusyWriteProperties(wiring.Component):
         with m.If(skip):
             m.d.sync += did.eq(1)
         m.d.comb += Cover(did & ~skip & a.bus.ack & ~a.bus.write)
+        return m
+
+
+class ResetProperties(wiring.Component):
+    """Reset from any state: one decoder (:class:`~.decoder.DecoderCore`, a small shape)
+    driven by a free requester and a free ``start``, with its reset free too (high in
+    the first cycle, then whenever the solver likes, in the middle of a decode, a clear
+    or a transaction).
+
+    Asserted: after every reset, until the first write request is acknowledged or
+    ``start`` rises, every register reads back the golden model's reset value (a fresh
+    :class:`~.contract.model.ArmDecoderModel` of the shape), but for STATUS.BUSY (the
+    clear after reset is running for N/L cycles). So whatever ran before, a reset leaves
+    no trace a firmware can see.
+
+    Covered: such a read of DECODES, LFSR and STATUS after a reset that came while a
+    decode ran (BUSY again after the clear), and of DECODES after one that came after a
+    decode had ended, so the property is not vacuous.
+    """
+
+    def __init__(self, params):
+        self.params = params
+        super().__init__({})
+
+    def elaborate(self, platform):
+        from .contract.model import ArmDecoderModel
+        from .contract.regmap import register_map
+        from .decoder import DecoderCore
+        p = self.params
+        rm = register_map(p)
+        model = ArmDecoderModel(p)
+        m = Module()
+        m.submodules.dut = dut = DecoderCore(p)
+        bus = dut.bus
+        for port in (bus.valid, bus.write, bus.addr, bus.wdata, bus.wstrb, dut.start):
+            m.d.comb += port.eq(AnySeq(port.shape()))
+        rst = ResetSignal()
+        m.d.comb += Assume(~Initial() | rst)         # reset in the first cycle, then free
+        held, steady = _held(m, bus.valid, bus.ack,
+                             [bus.write, bus.addr, bus.wdata, bus.wstrb], "req")
+        with m.If(~rst & held):
+            m.d.comb += Assume(steady)
+        # pristine: a reset, and since then no write acknowledged and no start (the
+        # harness's own registers must not be reset with the decoder: reset_less)
+        pristine = Signal(reset_less=True)
+        touched = (bus.ack & bus.write) | dut.start
+        m.d.sync += pristine.eq(rst | (pristine & ~touched))
+        # before: the phase at the last reset: a decode ran (BUSY again after the clear
+        # that follows a reset: 2) or had ended (BUSY low again: 3); for the covers
+        phase, before = Signal(2, reset_less=True), Signal(2, reset_less=True)
+        with m.If(rst):
+            m.d.sync += [phase.eq(0), before.eq(phase)]
+        with m.Elif((phase == 0) & ~dut.busy):
+            m.d.sync += phase.eq(1)
+        with m.Elif((phase == 1) & dut.busy):
+            m.d.sync += phase.eq(2)
+        with m.Elif((phase == 2) & ~dut.busy):
+            m.d.sync += phase.eq(3)
+        read = pristine & ~rst & bus.ack & ~bus.write & ~bus.err
+        busy_bit = rm["STATUS"].field("BUSY")
+        for r in rm:
+            value, _ = model.read(r.offset)
+            mask = 0xFFFFFFFF
+            if r.name == "STATUS":
+                mask &= ~busy_bit.mask
+            with m.If(read & (bus.addr == r.offset)):
+                m.d.comb += Assert((bus.rdata & mask) == (value & mask))
+        for name in ("DECODES", "LFSR", "STATUS"):
+            m.d.comb += Cover(read & (before >= 2) & (bus.addr == rm[name].offset))
+        m.d.comb += Cover(read & (before == 3) & (bus.addr == rm["DECODES"].offset))
         return m

@@ -5,7 +5,7 @@ import pytest
 
 from hdl.contract.params import DecoderParams
 from hdl.properties import (AxiLiteSlaveProperties, BusyWriteProperties,
-                            DecoderProperties, check)
+                            DecoderProperties, ResetProperties, check)
 
 DEPTH = 24      # > the acceptance bound (17 cycles), so the induction sees a whole wait
 
@@ -43,5 +43,17 @@ def test_a_write_refused_while_busy_changes_nothing(mode, depth, tmp_path):
     takes ~2 min, 8 over 6): a refused write in the first cycles after reset and its
     effects through step 5, seen at once in what the states drive to the engine."""
     summary = check(BusyWriteProperties(SMALL), mode, depth=depth, workdir=tmp_path)
+    print(summary)
+    assert "DONE (PASS" in summary
+
+
+@pytest.mark.parametrize("mode,depth", [("bmc", 14), ("cover", 14)])
+def test_a_reset_from_any_state_leaves_the_reset_values(mode, depth, tmp_path):
+    """Reset free (the first cycle, then at will): after it, until the first write or
+    start, every register reads the golden model's reset value. Depth 14 (~25 s with z3;
+    16 takes ~55 s, 20 by hand ~160 s): resets during the clear after reset and in the
+    middle of a decode, then reads; the covers show a reset while a decode ran (step 9)
+    and after one had ended (step 12)."""
+    summary = check(ResetProperties(SMALL), mode, depth=depth, workdir=tmp_path)
     print(summary)
     assert "DONE (PASS" in summary
