@@ -45,6 +45,22 @@ def _held(m, valid, ready, payload, name):
     return waiting, steady
 
 
+def _free_decoder(m, params):
+    """A :class:`~.decoder.DecoderCore` in ``m`` behind a free requester that holds each
+    request (address, direction, data, strobes) until ``ack``, ``start`` free; returns
+    ``(dut, held)`` (``held``: a request is waiting). The caller assumes the reset."""
+    from .decoder import DecoderCore
+    m.submodules.dut = dut = DecoderCore(params)
+    bus = dut.bus
+    for port in (bus.valid, bus.write, bus.addr, bus.wdata, bus.wstrb, dut.start):
+        m.d.comb += port.eq(AnySeq(port.shape()))
+    held, steady = _held(m, bus.valid, bus.ack,
+                         [bus.write, bus.addr, bus.wdata, bus.wstrb], "req")
+    with m.If(~ResetSignal() & held):
+        m.d.comb += Assume(steady)
+    return dut, held
+
+
 class AxiLiteSlaveProperties(wiring.Component):
     """The AXI4-Lite slave (:class:`~.bus.AxiLiteSlave`) between a free AXI4-Lite manager
     and a free register bus.
@@ -275,21 +291,13 @@ class DecoderProperties(wiring.Component):
     def elaborate(self, platform):
         from .contract.params import INDEX_NONE
         from .contract.regmap import OFF_ACTIVE, register_map
-        from .decoder import DecoderCore
         p = self.params
         rm = register_map(p)
         m = Module()
-        m.submodules.dut = dut = DecoderCore(p)
+        dut, held = _free_decoder(m, p)
         bus = dut.bus
-        for port in (bus.valid, bus.write, bus.addr, bus.wdata, bus.wstrb, dut.start):
-            m.d.comb += port.eq(AnySeq(port.shape()))
         rst = ResetSignal()
         m.d.comb += Assume(rst == Initial())
-        # The requester holds its request until ack.
-        held, steady = _held(m, bus.valid, bus.ack,
-                             [bus.write, bus.addr, bus.wdata, bus.wstrb], "req")
-        with m.If(~rst & held):
-            m.d.comb += Assume(steady)
         # A decode or a clear ends.
         bound = -(-p.neurons // p.lanes) + 3 + p.neurons
         busy_for = Signal(range(bound + 2))
@@ -425,21 +433,14 @@ class ResetProperties(wiring.Component):
     def elaborate(self, platform):
         from .contract.model import ArmDecoderModel
         from .contract.regmap import register_map
-        from .decoder import DecoderCore
         p = self.params
         rm = register_map(p)
         model = ArmDecoderModel(p)
         m = Module()
-        m.submodules.dut = dut = DecoderCore(p)
+        dut, _ = _free_decoder(m, p)
         bus = dut.bus
-        for port in (bus.valid, bus.write, bus.addr, bus.wdata, bus.wstrb, dut.start):
-            m.d.comb += port.eq(AnySeq(port.shape()))
         rst = ResetSignal()
         m.d.comb += Assume(~Initial() | rst)         # reset in the first cycle, then free
-        held, steady = _held(m, bus.valid, bus.ack,
-                             [bus.write, bus.addr, bus.wdata, bus.wstrb], "req")
-        with m.If(~rst & held):
-            m.d.comb += Assume(steady)
         # pristine: a reset, and since then no write acknowledged and no start (the
         # harness's own registers must not be reset with the decoder: reset_less)
         pristine = Signal(reset_less=True)
