@@ -101,12 +101,7 @@ class Agent:
         self.declaration = modules if isinstance(modules, Declaration) else None
         self.declarations = tuple(modules.modules if self.declaration else modules)
         self.by_name = check_declarations(self.declarations)
-        for name in self.config.modules:
-            if name not in self.by_name:
-                raise MbaError(f"{self.config.source}: [modules.{name}] is not a module of this "
-                               f"agent; modules: {', '.join(self.by_name)}")
-        self.module_configs = [self.config.module_of(d, k)
-                               for k, d in enumerate(self.declarations)]
+        self.module_configs = self.config.module_configs(self.declarations)
         drivers = self._drivers(buses, bases)
         self.templates = {}
         for k, (d, mc, drv) in enumerate(zip(self.declarations, self.module_configs, drivers)):

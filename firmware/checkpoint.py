@@ -273,8 +273,8 @@ def _validate(src, meta, array):
         try:
             if declaration is not None:
                 decl = declaration.modules[k]
-                if decl.dims != dims or list(decl.children) != list(m.get("children", [])):
-                    raise MbaError(f"{dims} inputs and children {m.get('children', [])}, its "
+                if decl.dims != dims or list(decl.children) != children:
+                    raise MbaError(f"{dims} inputs and children {children}, its "
                                    f"declaration {decl.dims} and {list(decl.children)}")
                 mc = config.module_of(decl, k)
             else:

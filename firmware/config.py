@@ -184,6 +184,18 @@ class AgentConfig:
         keys.update({k: v for k, v in over.items() if k in LEARNING_KEYS})
         return keys
 
+    def module_configs(self, decls, agent_name=None):
+        """The :class:`ModuleConfig` of each declared module, in order, once every
+        ``[modules.NAME]`` is known to name one of them (``agent_name`` for the message;
+        default "this agent")."""
+        names = [d.name for d in decls]
+        for name in self.modules:
+            if name not in names:
+                who = "this agent" if agent_name is None else f"the agent {agent_name}"
+                raise MbaError(f"{self.source}: [modules.{_key(name)}] is not a module of "
+                               f"{who}; modules: {', '.join(names)}")
+        return [self.module_of(d, k) for k, d in enumerate(decls)]
+
     def module_of(self, decl, index=0):
         """The :class:`ModuleConfig` of a declared module (see :meth:`module`)."""
         return self.module(decl.name, decl.dims, decl.ranges, index, dict(decl.learning))
@@ -339,13 +351,13 @@ def config_from_dict(data, source="<dict>"):
     _check_seed(source, seed)
     senses = Senses(**_senses(source, data.get("senses", {})))
     learning = dict(_DEFAULT_LEARNING)
-    learning.update(_learning_table(source, "[learning]", data.get("learning", {}), False))
+    learning.update(learning_table(source, "[learning]", data.get("learning", {}), False))
     mods = data.get("modules", {})
     if not isinstance(mods, dict):
         raise MbaError(f"{source}: [modules] must be a table of [modules.NAME] tables")
     modules = {}
     for name, table in mods.items():
-        modules[name] = _learning_table(source, f"[modules.{_key(name)}]", table, True)
+        modules[name] = learning_table(source, f"[modules.{_key(name)}]", table, True)
     cfg = AgentConfig(seed=seed, senses=senses, learning=learning, modules=modules,
                       source=source)
     # resolve every module once so that range errors appear now, not at run time
@@ -439,10 +451,6 @@ _KIND_TEXT = {
 def learning_table(source, where, table, module, extra=None):
     """Validate one [learning] (``module`` False) or [modules.NAME] table; return it.
     ``extra``: the module-only keys allowed (default all of :data:`MODULE_ONLY_KEYS`)."""
-    return _learning_table(source, where, table, module, extra)
-
-
-def _learning_table(source, where, table, module, extra=None):
     if not isinstance(table, dict):
         raise MbaError(f"{source}: {where} must be a table")
     allowed = list(LEARNING_KEYS) + (list(MODULE_ONLY_KEYS if extra is None else extra)

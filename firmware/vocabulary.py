@@ -117,6 +117,8 @@ def _clip(x, lo, hi):
 FUNCTIONS = {"min": (min, (2, None)), "max": (max, (2, None)), "abs": (abs, (1, 1)),
              "clip": (_clip, (3, 3)), "sign": (sign, (1, 1))}
 
+#: What an expression's code sees besides its names: the functions, no builtins.
+_GLOBALS = {"__builtins__": {}, **{k: f for k, (f, _) in FUNCTIONS.items()}}
 _NODES = (ast.Expression, ast.BinOp, ast.UnaryOp, ast.BoolOp, ast.Compare, ast.IfExp,
           ast.Call, ast.Name, ast.Load, ast.Constant, ast.Add, ast.Sub, ast.Mult,
           ast.USub, ast.UAdd, ast.Not, ast.And, ast.Or, ast.Lt, ast.LtE, ast.Gt, ast.GtE,
@@ -160,7 +162,7 @@ class Expression:
             if len(nodes) > MAX_NODES:
                 raise MbaError(f"{where} = {_show(text)} has {len(nodes)} terms and operators; "
                                f"allowed: at most {MAX_NODES}")
-            self._check(tree, nodes, text, where, names, expected)
+            self._check(nodes, text, where, names, expected)
             self.text = ast.unparse(tree)
             self._code = compile(tree, f"<{where}>", "eval")
         except SyntaxError as exc:
@@ -172,9 +174,8 @@ class Expression:
         self.where = where
         self._getters = tuple((n, expected if n == "expected" else _SENSED[n])
                               for n in self.used)
-        self._globals = {"__builtins__": {}, **{k: f for k, (f, _) in FUNCTIONS.items()}}
 
-    def _check(self, tree, nodes, text, where, names, expected):
+    def _check(self, nodes, text, where, names, expected):
         """Every node against the whitelist; sets ``used``, the names it reads."""
         callees = {id(n.func) for n in nodes if isinstance(n, ast.Call)}
         used = []
@@ -201,7 +202,7 @@ class Expression:
                     extra = ("; this module declares no expected value" if
                              node.id == "expected" else "")
                     raise MbaError(f"{where}: unknown input {node.id!r}{extra}; allowed: "
-                                   f"{', '.join(n for n in names)}")
+                                   f"{', '.join(names)}")
                 if node.id == "expected" and expected is None:
                     raise MbaError(f"{where}: 'expected' is used, but this module declares "
                                    "no expected value")
@@ -212,7 +213,7 @@ class Expression:
     def __call__(self, s, senses):
         env = {n: get(s, senses) for n, get in self._getters}
         try:
-            return float(eval(self._code, self._globals, env))   # noqa: S307 - whitelisted
+            return float(eval(self._code, _GLOBALS, env))   # noqa: S307 - whitelisted
         except OverflowError:       # a product of large integer constants
             raise MbaError(f"{self.where} = {_show(self.text)} gives a number too large "
                            "for a float; allowed: expressions that stay finite") from None

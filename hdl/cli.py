@@ -127,8 +127,8 @@ def _verilog(args):
     from .verilog import write_coprocessor_verilog, write_verilog
     top = _top(args)
     params = params_from_args(args)
-    decoders = None if top == "decoder" else _decoders(args, params)
     learning = learning_from_args(args)
+    decoders = None if top == "decoder" else _decoders(args, params)
     check_overwrite(args.out, VERILOG, force=args.force, option="-o/--out")
     if top == "decoder":
         write_verilog(args.out, params, learning, name=args.name or "arm_decoder")

@@ -84,7 +84,6 @@ def _with_agent(inner):
         from firmware.declaration import load_declaration
         from hdl.contract.options import params_from_args
         from hdl.contract.params import DecoderParams
-        from .loop import agent_shapes
         if getattr(args, "top", "coprocessor") != "coprocessor":
             raise MbaError("--agent applies to --top coprocessor (one decoder per module)")
         if args.decoders != (5 if args.command == "build" else None):     # their defaults
@@ -95,14 +94,9 @@ def _with_agent(inner):
                            "declaration or the configuration)")
         decl = load_declaration(args.agent)
         cfg = load_config(args.config) if args.config is not None else AgentConfig()
-        names = [m.name for m in decl.modules]
-        for name in cfg.modules:
-            if name not in names:
-                raise MbaError(f"{cfg.source}: [modules.{name}] is not a module of the agent "
-                               f"{decl.name}; modules: {', '.join(names)}")
         # the shapes only: the learning registers keep their reset values (the firmware
         # writes them), so --agent mba is the default coprocessor, byte for byte
-        args.agent_decoders = agent_shapes(cfg, decl)
+        args.agent_decoders = [mc.shape for mc in cfg.module_configs(decl.modules, decl.name)]
         args.agent_name = decl.name
         args.agent_modules = [d.name for d in decl.modules]
         return inner(args)

@@ -80,12 +80,8 @@ def agent_modules(agent=None, checkpoint=None):
         if isinstance(agent, (str, Path)):
             return load_declaration(agent)
         return agent
-    if checkpoint is not None:
-        if isinstance(checkpoint, (str, Path)):
-            checkpoint = load_checkpoint(checkpoint)
-        if checkpoint.declaration is not None:
-            return checkpoint.declaration
-    return paper_declaration()
+    declaration = None if checkpoint is None else _loaded(checkpoint).declaration
+    return paper_declaration() if declaration is None else declaration
 
 
 def agent_shapes(config=None, modules=None):
@@ -326,15 +322,22 @@ def run_with_agent(agent, scenario, *, backend, seed=0, steps=None, learn=True,
     return summary
 
 
+def _loaded(checkpoint):
+    """A :class:`~firmware.checkpoint.Checkpoint` from a path, or as it is."""
+    return load_checkpoint(checkpoint) if isinstance(checkpoint, (str, Path)) else checkpoint
+
+
 def load_agent_state(agent, checkpoint):
-    """Restore a checkpoint into ``agent`` (the paper's copy from simulation to robot)."""
-    restore(agent, load_checkpoint(checkpoint))
+    """Restore a checkpoint (a path or a loaded one) into ``agent`` (the paper's copy
+    from simulation to robot)."""
+    restore(agent, _loaded(checkpoint))
 
 
 def agent_config(checkpoint=None, config=None):
-    """The agent configuration: a config file's, else the checkpoint's, else defaults."""
+    """The agent configuration: a config file's, else the checkpoint's (a path or a
+    loaded one), else defaults."""
     if config is not None:
         return load_config(config)
     if checkpoint is not None:
-        return load_checkpoint(checkpoint).config
+        return _loaded(checkpoint).config
     return AgentConfig()

@@ -22,6 +22,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from firmware.agent import Agent
+from firmware.checkpoint import load_checkpoint
 from hdl.contract.errors import MbaError
 from .cosim.backends import BACKENDS, CountingBus, open_buses
 from .loop import agent_config, agent_modules, agent_shapes, load_agent_state, run_with_agent
@@ -42,24 +43,25 @@ def run(scenario, backend="model", *, seed=0, checkpoint=None, config=None, agen
         raise MbaError(f"unknown backend {backend!r}: choose one of {', '.join(BACKENDS)}")
     if checkpoint is not None and not Path(checkpoint).exists():
         raise MbaError(f"checkpoint {checkpoint} does not exist")
-    decl = agent_modules(agent, checkpoint)
-    cfg = agent_config(checkpoint, config)
+    ck = None if checkpoint is None else load_checkpoint(checkpoint)     # read once
+    decl = agent_modules(agent, ck)
+    cfg = agent_config(ck, config)
+    shapes = agent_shapes(cfg, decl)
     if backend in ("icarus", "verilator"):
         from .cosim.closed_loop import run_job
         # the agent set up on the model first: a mismatch of the declaration, the
         # configuration and the checkpoint is one line before any build
-        probe = Agent(open_buses("model", agent_shapes(cfg, decl)), cfg, decl)
-        if checkpoint is not None:
-            load_agent_state(probe, checkpoint)
+        probe = Agent(open_buses("model", shapes), cfg, decl)
+        if ck is not None:
+            load_agent_state(probe, ck)
         return run_job(backend, scenario, seed=seed, checkpoint=checkpoint, config=config,
-                       agent=decl, steps=steps, learn=learn, waves=waves, out_dir=out_dir,
-                       build_dir=build_dir, rewrite=rewrite)
+                       agent=decl, shapes=shapes, steps=steps, learn=learn, waves=waves,
+                       out_dir=out_dir, build_dir=build_dir, rewrite=rewrite)
     buses = [CountingBus(b) for b in open_buses(
-        backend, agent_shapes(cfg, decl),
-        waves=str(Path(out_dir) / "waves") if waves else None)]
+        backend, shapes, waves=str(Path(out_dir) / "waves") if waves else None)]
     agent = Agent(buses, cfg, decl)
-    if checkpoint is not None:
-        load_agent_state(agent, checkpoint)
+    if ck is not None:
+        load_agent_state(agent, ck)
     try:
         return run_with_agent(agent, scenario, backend=backend, seed=seed, steps=steps,
                               learn=learn, out_dir=out_dir, progress=progress,

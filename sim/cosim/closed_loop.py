@@ -20,20 +20,20 @@ JOB_ENV = "MBA_RUN_JOB"
 TOPLEVEL = "mba_coprocessor"
 
 
-def run_job(sim, scenario, *, seed, checkpoint, config, steps, learn, waves, out_dir,
-            build_dir=None, rewrite="proven", agent=None):
-    from hdl.contract.errors import MbaError
-    from hdl.verilog import write_coprocessor_verilog
-    from ..loop import agent_config, agent_modules, agent_shapes
-    from . import runner
-    cfg = agent_config(checkpoint, config)
+def run_job(sim, scenario, *, seed, checkpoint, config, agent, shapes, steps, learn, waves,
+            out_dir, build_dir=None, rewrite="proven"):
+    """The closed loop of ``agent`` (a Declaration) on a coprocessor of ``shapes`` (one
+    decoder per declared module, :func:`sim.run.run` resolves both); ``checkpoint`` and
+    ``config`` are the paths the simulation's process loads again."""
     from firmware.declaration import Declaration
-    decl = agent_modules(agent, checkpoint)
-    if not isinstance(decl, Declaration):
+    from hdl.contract.errors import MbaError
+    from hdl.contract.fileio import atomic_write_text
+    from hdl.verilog import write_coprocessor_verilog
+    from . import runner
+    if not isinstance(agent, Declaration):
         raise MbaError(f"backend {sim}: the agent must be a declaration (a file or a "
                        "built-in name), not Python declarations: the simulation's process "
                        "loads it from its data")
-    shapes = agent_shapes(cfg, decl)         # one decoder per declared module
     out = Path(out_dir).resolve()
     out.mkdir(parents=True, exist_ok=True)
     scen = str(Path(scenario).resolve()) if Path(scenario).suffix == ".toml" else scenario
@@ -46,7 +46,7 @@ def run_job(sim, scenario, *, seed, checkpoint, config, steps, learn, waves, out
             "checkpoint": str(Path(checkpoint).resolve()) if checkpoint else None,
             "config": str(Path(config).resolve()) if config else None,
             "steps": steps, "learn": learn, "out_dir": str(out), "backend": sim,
-            "agent": decl.to_dict(), "agent_source": decl.source}))
+            "agent": agent.to_dict(), "agent_source": agent.source}))
         name = "coprocessor-" + "-".join(runner.shape_id(p) for p in shapes)
         if len(name) > 120:
             import hashlib
@@ -74,7 +74,6 @@ def run_job(sim, scenario, *, seed, checkpoint, config, steps, learn, waves, out
                 shutil.copyfile(f, out / f.name)
         # which Verilog ran: mba verilog --top coprocessor's file (by its digest), and
         # the text the simulator compiled (the same with --sim-verilog exact)
-        from hdl.contract.fileio import atomic_write_text
         summary = json.loads(result.read_text())
         summary.update(verilog_sha256=built.generated_sha256,
                        simulated_verilog=built.rewrite,
@@ -95,12 +94,11 @@ if cocotb is not None and os.environ.get(JOB_ENV):
 
         from firmware.agent import Agent
         from firmware.declaration import declaration_from_dict
+        from hdl.contract.errors import MbaError
+        from hdl.contract.fileio import atomic_write_text
         from ..loop import agent_config, load_agent_state, run_with_agent
         from .testbench import CLOCK_NS, run_firmware
         job = json.loads(Path(os.environ[JOB_ENV]).read_text())
-
-        from hdl.contract.errors import MbaError
-        from hdl.contract.fileio import atomic_write_text
 
         def body(bus):
             try:

@@ -307,16 +307,10 @@ class Sweep:
 
 
 # ------------------------------------------------------------------------- reading
-def _check_modules(cfg, source, agent):
+def _check_modules(cfg, agent):
     """Every ``[modules.NAME]`` of ``cfg`` names a module of the agent, and each
-    module's decoder shape and ranges resolve."""
-    names = [m.name for m in agent.modules]
-    for name in cfg.modules:
-        if name not in names:
-            raise MbaError(f"{source}: [modules.{name}] is not a module of the agent; "
-                           f"allowed: {', '.join(names)}")
-    for k, m in enumerate(agent.modules):
-        cfg.module_of(m, k)
+    module's decoder shape and ranges resolve (the errors name ``cfg.source``)."""
+    cfg.module_configs(agent.modules, agent.name)
 
 
 def _canonical(value):
@@ -405,7 +399,7 @@ class _Reader:
                 raise self.error("[sweep] config", sw["config"], SWEEP_KEYS["config"])
             path = self.path(sw["config"], "[sweep] config")
             base_cfg = load_config(path)
-            _check_modules(base_cfg, str(path), self.agent)
+            _check_modules(base_cfg, self.agent)
         protocol = self.protocol(data.get("protocol", {}), len(seeds), starts)
         scenarios = self.scenarios(data.get("scenario"))
         points, swept = self.points(data.get("grid", {}), data.get("point", []))
@@ -618,12 +612,12 @@ class _Reader:
             t[parts[-1]] = value
         source = f"{self.src} point {k} {json.dumps(point, default=str)}"
         cfg = config_from_dict(d, source=source)
-        _check_modules(cfg, source, self.agent)
+        _check_modules(cfg, self.agent)
         for policy in policies:                 # a fixed grid resizes every decoder
             cells = parse_decoder(policy_decoder(policy))
             if cells is not None:
                 try:
-                    _check_modules(grid_config(cfg, cells, self.agent), source, self.agent)
+                    _check_modules(grid_config(cfg, cells, self.agent), self.agent)
                 except MbaError as exc:
                     raise MbaError(f"{source}: policy {policy}: {exc}") from None
         return cfg

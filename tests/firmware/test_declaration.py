@@ -177,15 +177,13 @@ BAD = [
     (edit('reward = { rule = "change", quantity = "alpha + phi" }',
           'reward = { rule = "change", quantity = "alpha + phi", sharpness = 2 }'),
      "module goal_seeking: reward.sharpness is not allowed with rule 'change'"),
-    (edit('expected = "sign(rho1 - SD)"', "").replace(
-        'expected = { select = "shortest"', 'expected = { select = "shortest"'),
+    (edit('expected = "sign(rho1 - SD)"', ""),
      "module cruise: reward.rule = 'expected_output' needs the module's expected value"),
     (edit('reward = { rule = "change", quantity = "alpha + phi" }',
           'reward = { rule = "change", quantity = "alpha / phi" }'),
      "module goal_seeking: reward.quantity = 'alpha / phi': '/' is not allowed"),
     (edit('expected = "clip(-alpha, -40, 40)"', 'expected = "clamp(-alpha, -40, 40)"'),
-     "module goal_seeking: expected = 'clip(-alpha, -40, 40)'".replace("clip", "clamp")
-     + ": unknown function 'clamp'"),
+     "module goal_seeking: expected = 'clamp(-alpha, -40, 40)': unknown function 'clamp'"),
     (edit('expected = "clip(-alpha, -40, 40)"', 'expected = "clip(-alpha, 40)"'),
      "module goal_seeking: expected = 'clip(-alpha, 40)': clip takes 3 arguments, not 2"),
     (edit('expected = "clip(-alpha, -40, 40)"', 'expected = "phi.__class__"'),
