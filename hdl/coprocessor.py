@@ -36,7 +36,7 @@ from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
 from .contract.params import DecoderParams, LearningParams
-from .contract.regmap import WINDOW_BYTES
+from .contract.regmap import GLOBAL_BASE, WINDOW_BYTES
 from .contract.errors import MbaError
 from .bus import AxiLiteSignature, AxiLiteSlave
 from .decode_engine import DecodeEngine
@@ -49,8 +49,6 @@ __all__ = ["Coprocessor", "COPRO_ADDR_WIDTH", "GLOBAL_BASE", "GLOBAL_REGISTERS",
 
 #: Byte-address bits of the coprocessor's port.
 COPRO_ADDR_WIDTH = 16
-#: Base of the global window (the last 4 KiB).
-GLOBAL_BASE = 0xF000
 #: At most this many decoders (the windows below the global one).
 MAX_DECODERS = GLOBAL_BASE // WINDOW_BYTES
 #: Decoders of the default coprocessor: the paper's five behaviour modules.

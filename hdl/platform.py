@@ -4,19 +4,10 @@ host PC drive the coprocessor over a serial line, and the ISE build plan.
 The paper's system had a MicroBlaze beside the decoders; the CPU is not part of this
 design. The board top puts a small UART register bridge (:class:`UartBridge`) where
 the CPU's bus would be, so a host PC runs the firmware's driver over the serial line
-(:class:`SerialBus`), and the LEDs show each decoder's irq and the busy state.
+(:class:`~.contract.bridge.SerialBus`), and the LEDs show each decoder's irq and the busy state.
 
-Bridge protocol (8N1, default 115,200 baud; addresses and data big-endian):
-
-==========================  ===============================================
-host -> board               board -> host
-==========================  ===============================================
-``'W' A1 A0 D3 D2 D1 D0``   ``R``: the AXI4-Lite BRESP (0 OKAY, 2 SLVERR)
-``'R' A1 A0``               ``R D3 D2 D1 D0``: RRESP and the data
-any other byte              ignored (a way to resynchronise)
-==========================  ===============================================
-
-A command not completed within 2**16 clock cycles of its last byte is dropped.
+The bridge's protocol and :class:`SerialBus` are in :mod:`hdl.contract.bridge` (no
+Amaranth: the host side); the default rate is 115,200 baud.
 
 Platforms (:data:`PLATFORMS`): ``xc2v2000`` (:class:`XC2V2000Platform`, a Virtex-II
 xc2v2000-4ff896 carrier) and ``atlys`` (amaranth-boards' Digilent Atlys, Spartan-6
@@ -30,17 +21,14 @@ from amaranth.lib.wiring import In, Out
 from amaranth.vendor import XilinxPlatform
 from amaranth_boards.resources import LEDResources, SwitchResources, UARTResource
 
+from .contract.bridge import CMD_READ, CMD_WRITE, COMMAND_TIMEOUT
 from .contract.errors import MbaError
 from .bus import AxiLiteSignature
 from .coprocessor import COPRO_ADDR_WIDTH, Coprocessor
 
 __all__ = ["XC2V2000Platform", "PLATFORMS", "UartRx", "UartTx", "UartBridge", "BridgeTop",
-           "BoardTop", "SerialBus", "build_plan", "get_platform", "CMD_READ", "CMD_WRITE"]
+           "BoardTop", "build_plan", "get_platform"]
 
-CMD_WRITE = ord("W")
-CMD_READ = ord("R")
-#: Clock cycles after which an unfinished command is dropped.
-COMMAND_TIMEOUT = 1 << 16
 
 
 class XC2V2000Platform(XilinxPlatform):
@@ -352,41 +340,3 @@ def build_plan(platform_name, out_dir, *, decoders=None, learning=None, baud=115
     out.mkdir(parents=True, exist_ok=True)
     plan.extract(str(out))
     return sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file())
-
-
-class SerialBus:
-    """The register-bus interface of the firmware's driver (``read``, ``write``,
-    ``wait_idle``) over the UART bridge: pass any byte stream with ``write(bytes)``
-    and ``read(n)`` (a ``serial.Serial``, say).
-
-    ``wait_idle`` polls the coprocessor's global STATUS until no decoder is busy.
-    """
-
-    def __init__(self, stream, *, status_addr=None):
-        from .coprocessor import GLOBAL_BASE
-        self.stream = stream
-        self.status_addr = GLOBAL_BASE + 0x00C if status_addr is None else status_addr
-
-    def _recv(self, n):
-        data = self.stream.read(n)
-        if len(data) != n:
-            raise MbaError(f"the board sent {len(data)} of {n} reply bytes")
-        return data
-
-    def write(self, addr, data, strb=0xF):
-        if strb != 0xF:
-            raise MbaError("the UART bridge writes whole words only")
-        self.stream.write(bytes([CMD_WRITE]) + addr.to_bytes(2, "big")
-                          + (data & 0xFFFFFFFF).to_bytes(4, "big"))
-        return self._recv(1)[0]
-
-    def read(self, addr):
-        self.stream.write(bytes([CMD_READ]) + addr.to_bytes(2, "big"))
-        r = self._recv(5)
-        return int.from_bytes(r[1:], "big"), r[0]
-
-    def wait_idle(self):
-        while True:
-            status, resp = self.read(self.status_addr)
-            if resp or not status >> 16:
-                return

@@ -19,11 +19,13 @@ from dataclasses import dataclass, field
 
 from .params import DecoderParams, PR_BITS, RAW_BITS, SCALE_BITS, SHIFT_BITS
 
-__all__ = ["Field", "Register", "RegisterMap", "register_map", "WINDOW_BYTES", "ID_VALUE",
+__all__ = ["Field", "Register", "RegisterMap", "register_map", "WINDOW_BYTES", "GLOBAL_BASE", "ID_VALUE",
            "DecodeResult"]
 
 #: Bytes of one decoder's register window.
 WINDOW_BYTES = 0x1000
+#: Base of the coprocessor's global window (its last 4 KiB, ``hdl.coprocessor``).
+GLOBAL_BASE = 0xF000
 #: Contents of the ID register: ASCII "ARM1".
 ID_VALUE = 0x41524D31
 

@@ -16,7 +16,8 @@ from sim.cosim.decoder_cases import cluster_stream
 from firmware.driver import ArmDecoderDriver
 from hdl.coprocessor import COPRO_ID, GLOBAL_BASE, Coprocessor, decoder_base
 from hdl.memory import BLOCK_RAM_FROM
-from hdl.platform import BridgeTop, SerialBus
+from hdl.contract.bridge import SerialBus
+from hdl.platform import BridgeTop
 from hdl.sim_backend import AmaranthBus
 from hdl.synth import GOAL, XC2V2000, lut_levels, synthesise
 from hdl.verilog import coprocessor_verilog, decoder_verilog
