@@ -28,14 +28,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hdl.contract.regmap import WINDOW_BYTES
+from hdl.contract.regmap import COPRO_ID, GLOBAL_ADDR, WINDOW_BYTES
 from hdl.contract.errors import MbaError
 from .config import AgentConfig
-from .driver import ArmDecoderDriver
+from .driver import ArmDecoderDriver, BusError
 from .declaration import Declaration, check_declarations, paper_declaration
 from .template import CompositionTemplate, PrimitiveTemplate
 
-__all__ = ["Agent", "Coprocessor", "Decision", "check_declarations"]
+__all__ = ["Agent", "Coprocessor", "open_coprocessor", "Decision", "check_declarations"]
 
 
 class Coprocessor:
@@ -58,6 +58,53 @@ class Coprocessor:
 
     def __len__(self):
         return len(self.drivers)
+
+
+def open_coprocessor(bus, shapes):
+    """The coprocessor that answers on ``bus`` (a board's, behind its UART bridge, say),
+    checked against the decoder ``shapes`` an agent needs before anything is written.
+
+    The global window must hold the coprocessor's ID and a CONFIG of
+    ``len(shapes)`` decoders in 4 KiB windows; then each decoder's ID and shape
+    (:class:`~firmware.driver.ArmDecoderDriver` reads them) must be the one in
+    ``shapes``. Only reads.
+
+    Returns
+    -------
+    Coprocessor
+        Its decoder k at ``k * 0x1000``; pass it to :class:`Agent`.
+
+    Raises
+    ------
+    MbaError
+        One line: what was read, and what was expected.
+    """
+    where = f"ID register (0x{GLOBAL_ADDR['ID']:04X})"
+    try:
+        ident, resp = bus.read(GLOBAL_ADDR["ID"])
+    except MbaError as exc:           # no answer, or not the bus's
+        raise MbaError(f"no MBA coprocessor answers (expected 0x{COPRO_ID:08X} in its "
+                       f"{where}): {exc}") from None
+    if resp or ident != COPRO_ID:
+        raise MbaError(f"no MBA coprocessor: its {where} reads 0x{ident:08X}"
+                       f"{_resp_text(resp)}, expected 0x{COPRO_ID:08X}")
+    config, resp = bus.read(GLOBAL_ADDR["CONFIG"])
+    # CONFIG: DECODERS [7:0], WINDOW_BITS [15:8] (regmap.GLOBAL_REGISTERS)
+    window_bits = WINDOW_BYTES.bit_length() - 1
+    want = len(shapes) | window_bits << 8
+    if resp or config != want:
+        raise MbaError(f"the coprocessor's CONFIG (0x{GLOBAL_ADDR['CONFIG']:04X}) reads "
+                       f"{config & 0xFF} decoders in {config >> 8 & 0xFF}-bit windows"
+                       f"{_resp_text(resp)}, expected {len(shapes)} in {window_bits}-bit "
+                       "windows (one per module of the agent)")
+    try:
+        return Coprocessor(bus, shapes)
+    except BusError as exc:           # an answer, but not a decoder's
+        raise MbaError(f"the coprocessor's decoders do not answer: {exc}") from None
+
+
+def _resp_text(resp):
+    return "" if resp == 0 else f" with response {resp} (not OKAY)"
 
 
 @dataclass

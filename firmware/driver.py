@@ -93,7 +93,8 @@ class ArmDecoderDriver:
         self._a = {r.name: base + r.offset for r in self.map}
         ident = self.read("ID")
         if ident != ID_VALUE:
-            raise MbaError(f"no ARM decoder at 0x{base:X}: ID reads 0x{ident:08X}")
+            raise MbaError(f"no ARM decoder at 0x{base:X}: ID reads 0x{ident:08X}, expected "
+                           f"0x{ID_VALUE:08X}")
         cfg0 = self.map["CONFIG0"].unpack(self.read("CONFIG0"))
         cfg1 = self.map["CONFIG1"].unpack(self.read("CONFIG1"))
         p = self.params

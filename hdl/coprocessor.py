@@ -36,7 +36,7 @@ from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
 from .contract.params import DecoderParams, LearningParams
-from .contract.regmap import GLOBAL_BASE, WINDOW_BYTES
+from .contract.regmap import COPRO_ID, GLOBAL_BASE, GLOBAL_REGISTERS, WINDOW_BYTES
 from .contract.errors import MbaError
 from .bus import AxiLiteSignature, AxiLiteSlave
 from .decode_engine import DecodeEngine
@@ -53,20 +53,6 @@ COPRO_ADDR_WIDTH = 16
 MAX_DECODERS = GLOBAL_BASE // WINDOW_BYTES
 #: Decoders of the default coprocessor: the paper's five behaviour modules.
 DEFAULT_DECODERS = 5
-#: Contents of the global ID register: ASCII "MBA1".
-COPRO_ID = 0x4D424131
-
-#: The global window: offset -> (name, access, meaning).
-GLOBAL_REGISTERS = {
-    0x000: ("ID", "ro", 'Identification: 0x4D424131, ASCII "MBA1".'),
-    0x004: ("CONFIG", "ro", "DECODERS [7:0]: K, the number of decoders; "
-                            "WINDOW_BITS [15:8]: 12, decoder k's window is at k << 12."),
-    0x008: ("START", "rw", "Write bit k = 1: decoder k starts a decode of its INPUT, as its "
-                           "CTRL.START would; the selected decoders start in the same cycle. "
-                           "SLVERR and no start if a selected decoder is busy. Reads as 0."),
-    0x00C: ("STATUS", "ro", "IRQ [14:0]: decoder k's irq line (its STATUS.DONE and "
-                            "CTRL.IRQ_EN); BUSY [30:16]: decoder k's STATUS.BUSY."),
-}
 
 
 def decoder_base(k):
@@ -83,6 +69,8 @@ class Coprocessor(wiring.Component):
         One entry per decoder (1 to 15); five default decoders when omitted.
     learning : LearningParams or sequence of LearningParams, optional
         Reset values of the learning registers, for all decoders or one per decoder.
+    collision_probe : Signal(1), optional
+        Formal harnesses only (:class:`~.memory.NeuronMemory`): every decoder's.
     shared_engine : bool
         One decode engine per shape, shared by the decoders of that shape (default),
         or one engine per decoder (``False``).
@@ -98,7 +86,8 @@ class Coprocessor(wiring.Component):
         Some decoder is busy.
     """
 
-    def __init__(self, *, decoders=None, learning=None, shared_engine=True):
+    def __init__(self, *, decoders=None, learning=None, shared_engine=True,
+                 collision_probe=None):
         if not isinstance(shared_engine, bool):
             raise TypeError(f"shared_engine must be True or False, not {shared_engine!r}")
         if decoders is None:
@@ -119,6 +108,7 @@ class Coprocessor(wiring.Component):
         self.decoders = decoders
         self.learning = learning
         self.shared_engine = shared_engine
+        self.collision_probe = collision_probe
         #: Decoder indices per engine: one group per shape when shared, else one each.
         groups = {}
         for k, p in enumerate(decoders):
@@ -131,9 +121,19 @@ class Coprocessor(wiring.Component):
             "busy": Out(1),
         })
 
+    def _probe(self, m, k):
+        """Decoder ``k``'s collision probe, ORed into ``collision_probe`` (formal
+        harnesses only; :class:`~.memory.NeuronMemory`), or None."""
+        if self.collision_probe is None:
+            return None
+        probe = Signal(name=f"decoder{k}_collision")
+        self._probes.append(probe)
+        return probe
+
     def elaborate(self, platform):
         m = Module()
         K = len(self.decoders)
+        self._probes = []
         m.submodules.axi = axi = AxiLiteSlave(addr_width=COPRO_ADDR_WIDTH)
         wiring.connect(m, wiring.flipped(self.s_axil), axi.axi)
         bus = axi.reg
@@ -144,14 +144,16 @@ class Coprocessor(wiring.Component):
             p = self.decoders[group[0]]
             if len(group) == 1:
                 k, = group
-                cores[k] = m.submodules[f"decoder{k}"] = DecoderCore(p, learning=self.learning[k])
+                cores[k] = m.submodules[f"decoder{k}"] = DecoderCore(
+                    p, learning=self.learning[k], collision_probe=self._probe(m, k))
                 continue
             m.submodules[f"engine{g}"] = engine = DecodeEngine(p)
             m.submodules[f"selector{g}"] = selector = EngineSelector(p, count=len(group))
             wiring.connect(m, engine.port, selector.engine)
             m.d.comb += [engine.start.eq(selector.start), engine.clear.eq(selector.clear)]
             for j, k in enumerate(group):
-                cores[k] = state = DecoderState(p, learning=self.learning[k], shared=True)
+                cores[k] = state = DecoderState(p, learning=self.learning[k], shared=True,
+                                                collision_probe=self._probe(m, k))
                 m.submodules[f"decoder{k}"] = state
                 wiring.connect(m, selector.decoders[j], state.engine)
                 m.d.comb += [
@@ -211,4 +213,6 @@ class Coprocessor(wiring.Component):
         for c in cores:
             rdata = rdata | c.bus.rdata
         m.d.comb += bus.rdata.eq(rdata)
+        if self.collision_probe is not None:
+            m.d.comb += self.collision_probe.eq(Cat(self._probes).any())
         return m

@@ -73,6 +73,8 @@ class DecoderCore(wiring.Component):
     ----------
     params : DecoderParams
     learning : LearningParams, optional
+    collision_probe : Signal(1), optional
+        Formal harnesses only (:class:`~.memory.NeuronMemory`).
 
     Attributes
     ----------
@@ -83,14 +85,16 @@ class DecoderCore(wiring.Component):
     busy : Out(1)
     """
 
-    def __init__(self, params=None, *, learning=None):
+    def __init__(self, params=None, *, learning=None, collision_probe=None):
         self.params, self.learning = _check(params, learning)
         self.regmap = register_map(self.params)
+        self.collision_probe = collision_probe
         super().__init__(core_members())
 
     def elaborate(self, platform):
         m = Module()
-        m.submodules.state = state = DecoderState(self.params, learning=self.learning)
+        m.submodules.state = state = DecoderState(self.params, learning=self.learning,
+                                                  collision_probe=self.collision_probe)
         m.submodules.engine = engine = DecodeEngine(self.params)
         wiring.connect(m, wiring.flipped(self.bus), state.bus)
         wiring.connect(m, engine.port, state.engine)

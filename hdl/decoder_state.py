@@ -74,6 +74,8 @@ class DecoderState(wiring.Component):
     learning : LearningParams, optional
     shared : bool
         The engine serves other decoders too (see the module's docstring).
+    collision_probe : Signal(1), optional
+        Formal harnesses only (:class:`~.memory.NeuronMemory`).
 
     Attributes
     ----------
@@ -95,11 +97,12 @@ class DecoderState(wiring.Component):
         The engine is this decoder's (registered; ``shared`` only).
     """
 
-    def __init__(self, params=None, *, learning=None, shared=False):
+    def __init__(self, params=None, *, learning=None, shared=False, collision_probe=None):
         self.params, self.learning = check_params(params, learning)
         if not isinstance(shared, bool):
             raise TypeError(f"shared must be True or False, not {shared!r}")
         self.shared = shared
+        self.collision_probe = collision_probe
         self.regmap = register_map(self.params)
         super().__init__({
             **core_members(),
@@ -122,7 +125,8 @@ class DecoderState(wiring.Component):
         bus = self.bus
         eng = self.engine
 
-        m.submodules.memory = mem = NeuronMemory(p, read_gate=shared)
+        m.submodules.memory = mem = NeuronMemory(p, read_gate=shared,
+                                                 collision_probe=self.collision_probe)
         m.submodules.pruning = pruning = Pruning(reset=lfsr_seed(reset["LFSR"]))
 
         # -------------------------------------------------------- registers

@@ -3,7 +3,14 @@
 Neuron j lives in bank j mod L at address j div L. Each bank is an
 ``amaranth.lib.memory.Memory`` with two synchronous read/write port pairs (a read port
 and a write port on one address), so synthesis maps it to dual-port block RAM
-(RAMB16_S36_S36 on Virtex-II).
+(RAMB16_S36_S36 on Virtex-II, DP16KD on ECP5).
+
+Collisions: the banks carry yosys's ``no_rw_check``: a read of an address that either
+port writes in the same cycle may return anything. Block RAMs differ there (the ECP5's
+DP16KD leaves a cross-port collision undefined, so without the attribute yosys finds
+no mapping for Amaranth's read-old-data ports); the decoder never uses such a read,
+which :class:`~.properties.CollisionProperties` proves by running the decoder beside
+one whose colliding reads return arbitrary values (``collision_probe``).
 """
 
 from amaranth import *
@@ -41,6 +48,11 @@ class NeuronMemory(wiring.Component):
     Parameters
     ----------
     params : DecoderParams
+    collision_probe : Signal(1), optional
+        For formal harnesses only: every read that follows a collision (its address
+        written by either port in the read's cycle) returns an arbitrary value
+        (``AnySeq``), as ``no_rw_check`` allows, and the probe is high in the cycle
+        that value is out.
     read_gate : bool
         Add ``rd_gate``: port A's read data is zero in the cycle after one with
         ``rd_gate`` low (the block RAM's output reset, SSR on a RAMB16), so that the
@@ -61,13 +73,18 @@ class NeuronMemory(wiring.Component):
     rd_gate : In(1), with ``read_gate``
     """
 
-    def __init__(self, params, *, read_gate=False):
+    def __init__(self, params, *, read_gate=False, collision_probe=None):
         if not isinstance(params, DecoderParams):
             raise TypeError(f"params must be a DecoderParams, not {params!r}")
         if not isinstance(read_gate, bool):
             raise TypeError(f"read_gate must be True or False, not {read_gate!r}")
+        if collision_probe is not None and not (isinstance(collision_probe, Signal)
+                                                and len(collision_probe) == 1):
+            raise TypeError(f"collision_probe must be a 1-bit Signal or None, not "
+                            f"{collision_probe!r}")
         self.params = params
         self.read_gate = read_gate
+        self.collision_probe = collision_probe
         layout = NeuronLayout(params)
         aw = max(1, (params.depth - 1).bit_length())
         extra = {"rd_gate": In(1)} if read_gate else {}
@@ -88,27 +105,61 @@ class NeuronMemory(wiring.Component):
         # From N = 128 on, the table goes into block RAM whatever the bank depth (a
         # synthesis tool would put 16-word banks into LUT RAM); smaller tables are left
         # to the tool.
-        attrs = {"ram_style": "block"} if p.neurons >= BLOCK_RAM_FROM else None
+        attrs = {"no_rw_check": 1}
+        if p.neurons >= BLOCK_RAM_FROM:
+            attrs["ram_style"] = "block"
+        probe = self.collision_probe
+        hits = []
         for b in range(p.lanes):
             mem = Memory(shape=NeuronLayout(p), depth=p.depth, init=[], attrs=attrs)
             m.submodules[f"bank{b}"] = mem
             wr_a = mem.write_port()
             rd_b, wr_b = mem.read_port(), mem.write_port()
+            # (the formal harnesses' arbitrary value after a collision: _colliding)
+            a_hit, b_hit = self._colliding(m, b, hits)
             if self.read_gate:
                 # An asynchronous read and an output register with a synchronous reset:
                 # synthesis folds both into the block RAM's port (output reset SSR).
                 rd_a = mem.read_port(domain="comb")
                 q = Signal(NeuronLayout(p), name=f"bank{b}_a_q")
-                m.d.sync += q.eq(Mux(self.rd_gate, rd_a.data, 0))
+                read = _arbitrary_if(a_hit, rd_a.data) if probe is not None else rd_a.data
+                m.d.sync += q.eq(Mux(self.rd_gate, read, 0))
                 m.d.comb += self.rd_data[b].eq(q)
             else:
                 rd_a = mem.read_port()
-                m.d.comb += self.rd_data[b].eq(rd_a.data)
+                m.d.comb += self.rd_data[b].eq(_arbitrary_if(a_hit, rd_a.data))
             m.d.comb += [
                 rd_a.addr.eq(self.rd_addr[b]), wr_a.addr.eq(self.rd_addr[b]),
                 wr_a.data.eq(self.a_wr_data[b]), wr_a.en.eq(self.a_wr_en[b]),
                 rd_b.addr.eq(self.wr_addr[b]), wr_b.addr.eq(self.wr_addr[b]),
-                self.b_rd_data[b].eq(rd_b.data),
+                self.b_rd_data[b].eq(_arbitrary_if(b_hit, rd_b.data)),
                 wr_b.data.eq(self.wr_data[b]), wr_b.en.eq(self.wr_en[b]),
             ]
+        if probe is not None:
+            m.d.comb += probe.eq(Cat(hits).any())
         return m
+
+    def _colliding(self, m, b, hits):
+        """With ``collision_probe``: bank ``b``'s collisions as (port A, port B), each
+        high when that port's read data is arbitrary under ``no_rw_check`` (registered:
+        the read data of a collision's cycle, in the next; for the gated port A, the
+        collision itself, as its register loads the read); else (None, None). Each port
+        writes at its own read address, so it collides with its own write too."""
+        if self.collision_probe is None:
+            return None, None
+        same = self.rd_addr[b] == self.wr_addr[b]
+        a_now = self.a_wr_en[b] | (self.wr_en[b] & same)
+        b_now = self.wr_en[b] | (self.a_wr_en[b] & same)
+        a_hit, b_hit = Signal(name=f"bank{b}_a_hit"), Signal(name=f"bank{b}_b_hit")
+        m.d.sync += [a_hit.eq(a_now), b_hit.eq(b_now)]
+        hits.extend([a_hit, b_hit])
+        return (a_now if self.read_gate else a_hit), b_hit
+
+
+def _arbitrary_if(hit, value):
+    """``value``, or an arbitrary one (``AnySeq``) where ``hit``; ``value`` if no hit."""
+    if hit is None:
+        return value
+    from amaranth.hdl._ast import AnySeq
+    value = Value.cast(value)
+    return Mux(hit, AnySeq(len(value)), value)

@@ -1,4 +1,5 @@
-"""Verilog generation of the ARM decoder and of the coprocessor."""
+"""Verilog generation of the ARM decoder and of the coprocessor (and of any top, by
+:func:`top_verilog`)."""
 
 import collections
 import re
@@ -10,9 +11,9 @@ from .contract.fileio import atomic_write_text
 from .coprocessor import Coprocessor
 from .decoder import ArmDecoder
 
-__all__ = ["decoder_verilog", "write_verilog", "coprocessor_verilog", "write_coprocessor_verilog",
-           "merge_clocked_assignments", "procedural_part_assignments", "simulation_verilog",
-           "REWRITES", "prove_equivalent"]
+__all__ = ["top_verilog", "decoder_verilog", "write_verilog", "coprocessor_verilog",
+           "write_coprocessor_verilog", "merge_clocked_assignments",
+           "procedural_part_assignments", "simulation_verilog", "REWRITES", "prove_equivalent"]
 
 #: The Verilog a simulator may run: ``exact``, the file ``mba verilog`` writes (what the
 #: verification suites simulate); ``proven``, the same circuit rewritten so that an
@@ -143,12 +144,20 @@ def _merged_process(clk, regs, gated):
 
 
 
+def top_verilog(top, *, name):
+    """Plain Verilog-2005 of the component ``top`` with top module ``name``, as every
+    Verilog of this project is written (no source locations, so that the text depends
+    on the design alone). Callers above this module (the co-simulation of the board
+    top, :class:`~.platform.BridgeTop`) pass their own components."""
+    return verilog.convert(top, name=name, emit_src=False)
+
+
 def decoder_verilog(params, learning=None, *, name="arm_decoder"):
     """Plain Verilog-2005 of one :class:`ArmDecoder` with top module ``name``.
 
     Ports: ``clk``, ``rst`` (active high), ``s_axil__*`` (AXI4-Lite), ``irq``, ``busy``.
     """
-    return verilog.convert(ArmDecoder(params, learning=learning), name=name, emit_src=False)
+    return top_verilog(ArmDecoder(params, learning=learning), name=name)
 
 
 def write_verilog(path, params, learning=None, *, name="arm_decoder"):
@@ -162,8 +171,7 @@ def coprocessor_verilog(decoders=None, learning=None, *, name="mba_coprocessor")
     Ports: ``clk``, ``rst``, ``s_axil__*`` (AXI4-Lite, 16-bit address), ``irq``,
     ``irqs`` (one bit per decoder), ``busy``.
     """
-    return verilog.convert(Coprocessor(decoders=decoders, learning=learning), name=name,
-                           emit_src=False)
+    return top_verilog(Coprocessor(decoders=decoders, learning=learning), name=name)
 
 
 def write_coprocessor_verilog(path, decoders=None, learning=None, *, name="mba_coprocessor"):

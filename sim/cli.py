@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 
 from hdl import cli as hdl_cli
+from hdl.contract.bridge import DEFAULT_BAUD
 from hdl.contract.errors import MbaError
 from hdl.contract.fileio import (FORCE_HELP, GIF, PICTURE, PNG, WAVES, check_output_dir,
                                  check_overwrite, json_kind, lines_kind)
@@ -158,13 +159,22 @@ def register(subparsers):
     p = subparsers.add_parser(
         "run", help="one closed-loop run of the whole agent on a decoder backend",
         description="Run the firmware's agent in a scenario with its decoders on a backend: "
-                    "the golden model, the RTL in Amaranth's simulator, or the coprocessor's "
+                    "the golden model, the RTL in Amaranth's simulator, the coprocessor's "
                     "Verilog under cocotb on Icarus or Verilator (the world and the firmware "
-                    "then run inside the simulation and reach the RTL only over the bus). "
+                    "then run inside the simulation and reach the RTL only over the bus), "
+                    "or a board on a serial port (hardware in the loop, docs/serial.md). "
                     "Writes summary.json, trace.csv and trajectory.png into --out.")
     _scenario_option(p)
     p.add_argument("--backend", default="model", metavar="NAME",
-                   help="model | amaranth | icarus | verilator (default model)")
+                   help="model | amaranth | icarus | verilator | serial (default model)")
+    p.add_argument("--port", default=None, metavar="DEV",
+                   help="serial: the board's serial port (/dev/ttyUSB0, COM3, or a pyserial "
+                        "URL such as socket://HOST:PORT)")
+    p.add_argument("--baud", default=None, type=int, metavar="N",
+                   help=f"serial: the board's bit rate (default {DEFAULT_BAUD})")
+    p.add_argument("--uart-divisor", default=None, type=int, metavar="N",
+                   help="icarus/verilator: simulate the board top and run over its UART "
+                        "bridge, N clock cycles a bit (8, say), as --backend serial does")
     p.add_argument("--seed", type=int, default=0, metavar="S", help="world seed (default 0)")
     p.add_argument("--checkpoint", default=None, metavar="CKPT",
                    help="load this trained agent into the decoders first (over the bus)")
@@ -507,13 +517,16 @@ def cmd_run(args):
     from .run import run
     _check_run_inputs(args)          # a bad input is reported first, nothing written
     check_output_dir(args.out, _run_outputs(args), force=args.force, option="--out")
-    try:                             # (the waves are opened before the run writes it)
-        Path(args.out).mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise MbaError(f"--out {args.out}: cannot make the directory: {exc.strerror}") from None
+    if args.backend != "serial":     # a board is checked first: nothing written if it fails
+        try:                         # (the waves are opened before the run writes it)
+            Path(args.out).mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise MbaError(f"--out {args.out}: cannot make the directory: "
+                           f"{exc.strerror}") from None
     s = run(args.scenario, args.backend, seed=args.seed, checkpoint=args.checkpoint,
             config=args.config, agent=args.agent, steps=args.steps, learn=not args.no_learn, waves=args.waves,
-            out_dir=args.out, build_dir=args.build_dir, rewrite=args.sim_verilog)
+            out_dir=args.out, build_dir=args.build_dir, rewrite=args.sim_verilog,
+            port=args.port, baud=args.baud, uart_divisor=args.uart_divisor)
     rows = [("scenario", s["scenario"]), ("backend", s["backend"]), ("seed", s["seed"]),
             ("reached goal", "yes" if s["reached_goal"] else "no"), ("steps", s["steps"]),
             ("bumps", s["bumps"]), ("path length", f"{s['path_length_cm']:.0f} cm"),
@@ -524,6 +537,10 @@ def cmd_run(args):
             ("speed", f"{s['steps_per_s']} steps/s ({s['wall_s']} s)")]
     if "cycles_per_step" in s:
         rows.append(("cycles per step", s["cycles_per_step"]))
+    if "port" in s:
+        rows.insert(2, ("port", f"{s['port']} at {s['baud']} baud"))
+    if "uart_divisor" in s:
+        rows.insert(2, ("UART bridge", f"{s['uart_divisor']} clock cycles a bit"))
     width = max(len(k) for k, _ in rows)
     for k, v in rows:
         print(f"{k:<{width}}  {v}")
@@ -545,10 +562,14 @@ def _run_outputs(args):
 def _check_run_inputs(args):
     from firmware.checkpoint import load_checkpoint
     from firmware.config import load_config
-    from .cosim.backends import BACKENDS
+    from .cosim.backends import RUN_BACKENDS
+    from .run import check_board_options
     from .world.scenario import load_scenario
-    if args.backend not in BACKENDS:
-        raise MbaError(f"unknown backend {args.backend!r}: choose one of {', '.join(BACKENDS)}")
+    if args.backend not in RUN_BACKENDS:
+        raise MbaError(f"unknown backend {args.backend!r}: choose one of "
+                       f"{', '.join(RUN_BACKENDS)}")
+    check_board_options(args.backend, port=args.port, baud=args.baud, waves=args.waves,
+                        uart_divisor=args.uart_divisor)
     load_scenario(args.scenario)
     if args.checkpoint is not None:
         load_checkpoint(args.checkpoint)

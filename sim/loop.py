@@ -255,11 +255,13 @@ def trace_csv(trace, names):
 
 
 def run_with_agent(agent, scenario, *, backend, seed=0, steps=None, learn=True,
-                   out_dir=None, progress=False, bus_counter=None, cycle_counter=None):
+                   out_dir=None, progress=False, bus_counter=None, cycle_counter=None,
+                   details=None):
     """Run one episode of ``scenario`` with ``agent`` and write the run's outputs.
 
     ``bus_counter`` and ``cycle_counter`` are callables returning the bus accesses and
     the simulated clock cycles so far (hardware backends), for the per-step figures.
+    ``details``: more entries of the summary (a board's serial port, say).
 
     Returns
     -------
@@ -309,6 +311,7 @@ def run_with_agent(agent, scenario, *, backend, seed=0, steps=None, learn=True,
         summary["cycles_per_step"] = round((cycle_counter() - cyc0) / n_steps, 1)
     if bus_counter:
         summary["bus_accesses_per_step"] = round((bus_counter() - bus0) / n_steps, 1)
+    summary.update(details or {})
     if out_dir is not None:
         out = Path(out_dir)
         names = list(agent.templates)

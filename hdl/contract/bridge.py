@@ -17,16 +17,19 @@ is dropped.
 """
 
 from .errors import MbaError
-from .regmap import GLOBAL_BASE
+from .regmap import GLOBAL_ADDR
 
-__all__ = ["CMD_WRITE", "CMD_READ", "COMMAND_TIMEOUT", "GLOBAL_STATUS", "SerialBus"]
+__all__ = ["CMD_WRITE", "CMD_READ", "COMMAND_TIMEOUT", "GLOBAL_STATUS", "DEFAULT_BAUD",
+           "SerialBus"]
 
 CMD_WRITE = ord("W")
 CMD_READ = ord("R")
 #: Clock cycles after which an unfinished command is dropped.
 COMMAND_TIMEOUT = 1 << 16
-#: The coprocessor's global STATUS register (``hdl.coprocessor.GLOBAL_REGISTERS``).
-GLOBAL_STATUS = GLOBAL_BASE + 0x00C
+#: The coprocessor's global STATUS register (:data:`~.regmap.GLOBAL_REGISTERS`).
+GLOBAL_STATUS = GLOBAL_ADDR["STATUS"]
+#: The board top's bit rate unless it is built for another (``hdl.platform.BoardTop``).
+DEFAULT_BAUD = 115200
 
 
 class SerialBus:
@@ -41,10 +44,10 @@ class SerialBus:
         self.stream = stream
         self.status_addr = GLOBAL_STATUS if status_addr is None else status_addr
 
-    def _recv(self, n):
+    def _recv(self, n, what):
         data = self.stream.read(n)
         if len(data) != n:
-            raise MbaError(f"the board sent {len(data)} of {n} reply bytes")
+            raise MbaError(f"{what} got {len(data)} of {n} reply bytes")
         return data
 
     def write(self, addr, data, strb=0xF):
@@ -52,11 +55,11 @@ class SerialBus:
             raise MbaError("the UART bridge writes whole words only")
         self.stream.write(bytes([CMD_WRITE]) + addr.to_bytes(2, "big")
                           + (data & 0xFFFFFFFF).to_bytes(4, "big"))
-        return self._recv(1)[0]
+        return self._recv(1, f"a write of 0x{addr:04X}")[0]
 
     def read(self, addr):
         self.stream.write(bytes([CMD_READ]) + addr.to_bytes(2, "big"))
-        r = self._recv(5)
+        r = self._recv(5, f"a read of 0x{addr:04X}")
         return int.from_bytes(r[1:], "big"), r[0]
 
     def wait_idle(self):

@@ -20,12 +20,27 @@ from dataclasses import dataclass, field
 from .params import DecoderParams, PR_BITS, RAW_BITS, SCALE_BITS, SHIFT_BITS
 
 __all__ = ["Field", "Register", "RegisterMap", "register_map", "WINDOW_BYTES", "GLOBAL_BASE", "ID_VALUE",
-           "DecodeResult"]
+           "COPRO_ID", "GLOBAL_REGISTERS", "GLOBAL_ADDR", "DecodeResult"]
 
 #: Bytes of one decoder's register window.
 WINDOW_BYTES = 0x1000
 #: Base of the coprocessor's global window (its last 4 KiB, ``hdl.coprocessor``).
 GLOBAL_BASE = 0xF000
+#: Contents of the coprocessor's global ID register: ASCII "MBA1".
+COPRO_ID = 0x4D424131
+#: The coprocessor's global window: offset -> (name, access, meaning).
+GLOBAL_REGISTERS = {
+    0x000: ("ID", "ro", 'Identification: 0x4D424131, ASCII "MBA1".'),
+    0x004: ("CONFIG", "ro", "DECODERS [7:0]: K, the number of decoders; "
+                            "WINDOW_BITS [15:8]: 12, decoder k's window is at k << 12."),
+    0x008: ("START", "rw", "Write bit k = 1: decoder k starts a decode of its INPUT, as its "
+                           "CTRL.START would; the selected decoders start in the same cycle. "
+                           "SLVERR and no start if a selected decoder is busy. Reads as 0."),
+    0x00C: ("STATUS", "ro", "IRQ [14:0]: decoder k's irq line (its STATUS.DONE and "
+                            "CTRL.IRQ_EN); BUSY [30:16]: decoder k's STATUS.BUSY."),
+}
+#: Byte address of each global register, by name.
+GLOBAL_ADDR = {name: GLOBAL_BASE + off for off, (name, _, _) in GLOBAL_REGISTERS.items()}
 #: Contents of the ID register: ASCII "ARM1".
 ID_VALUE = 0x41524D31
 

@@ -9,10 +9,14 @@ real simulator (Icarus, Verilator) under cocotb.
 ``runner``          builds Verilog for a simulator (one build directory per
                     parameter set) and runs cocotb test modules on it
 ``testbench``       the cocotb side: clock, reset, AXI4-Lite bus models, the
-                    blocking bus the firmware's synchronous driver runs on
+                    blocking bus the firmware's synchronous driver runs on, the
+                    byte stream on the board top's UART pins
 ``stream``          the decode stream's file formats (``mba decode``)
 ``decode_job``      a decode stream on any backend (cocotb ones in their process)
-``closed_loop``     ``mba run`` on Icarus and Verilator: the loop inside cocotb
+``closed_loop``     ``mba run`` on Icarus and Verilator: the loop inside cocotb,
+                    on the AXI4-Lite port or over the board top's UART bridge
+``board``           a simulated board on a pseudo-terminal, for ``mba run
+                    --backend serial`` without a board
 ``cli``             ``mba decode`` and ``mba demo``
 ==================  =========================================================
 

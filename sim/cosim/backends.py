@@ -4,6 +4,8 @@
 ``amaranth``   the RTL in Amaranth's simulator (:mod:`hdl.sim_backend`)
 ``icarus``     the generated Verilog under cocotb and Icarus (:mod:`sim.cosim`)
 ``verilator``  the generated Verilog under cocotb and Verilator
+``serial``     a board on a serial port: its coprocessor behind the UART bridge
+               (:mod:`hdl.contract.bridge`); ``mba run`` only (:mod:`sim.run`)
 
 The cocotb backends run inside the simulator's process: the firmware goes there
 (:mod:`sim.cosim.closed_loop`, :mod:`sim.cosim.decode_job`), so :func:`open_bus` offers
@@ -25,10 +27,12 @@ from firmware.driver import run_ops
 from hdl.contract.errors import MbaError
 from ..loop import agent_shapes
 
-__all__ = ["BACKENDS", "IN_PROCESS_BACKENDS", "open_bus", "open_buses", "make_agent",
-           "CountingBus", "parse_decoder", "grid_config"]
+__all__ = ["BACKENDS", "RUN_BACKENDS", "IN_PROCESS_BACKENDS", "open_bus", "open_buses",
+           "make_agent", "CountingBus", "parse_decoder", "grid_config"]
 
 BACKENDS = ("model", "amaranth", "icarus", "verilator")
+#: Backends of ``mba run``: the decoder backends and a board on a serial port.
+RUN_BACKENDS = BACKENDS + ("serial",)
 #: Backends :func:`open_buses` can open in this process.
 IN_PROCESS_BACKENDS = ("model", "amaranth")
 

@@ -16,7 +16,7 @@ from hdl.contract.errors import MbaError
 from hdl.tools import verilator_env
 
 __all__ = ["SIMULATORS", "Build", "shape_id", "build", "run", "PARAMS_ENV", "CLOCK_ENV",
-           "clock_wrapper", "add_sim_verilog_option"]
+           "clock_wrapper", "add_sim_verilog_option", "uart_baud"]
 
 SIMULATORS = ("icarus", "verilator")
 #: Environment variable carrying the decoder shape (JSON) into the cocotb test module.
@@ -28,6 +28,26 @@ CLOCK_NS = 10
 TOPLEVEL = "arm_decoder"
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_BUILD_ROOT = ROOT / "sim_build"
+
+
+def uart_baud(divisor):
+    """The bit rate, in simulated time, of a UART of ``divisor`` clock cycles a bit
+    (:data:`CLOCK_NS` a cycle).
+
+    cocotbext-uart times a bit as ``int(1e9 / baud)`` ns (half a bit in its receiver):
+    a rate whose bit does not come out as exactly ``divisor`` cycles would drift
+    against the RTL's, so such a divisor is refused.
+    """
+    if not isinstance(divisor, int) or isinstance(divisor, bool) or divisor < 4:
+        raise MbaError(f"the UART divisor must be an integer >= 4 (clock cycles a bit), "
+                       f"not {divisor!r}")
+    bit_ns = divisor * CLOCK_NS
+    baud = 1e9 / bit_ns
+    if int(1e9 / baud) != bit_ns or int(1e9 / baud / 2) != bit_ns // 2:
+        raise MbaError(f"a UART divisor of {divisor} makes a bit of {bit_ns} ns, which "
+                       "cocotbext-uart's timing rounds down by 1 ns; allowed: another "
+                       "divisor (8, say)")
+    return baud
 
 
 def add_sim_verilog_option(parser):

@@ -17,6 +17,11 @@ The two managers have the same coroutine interface (``read``, ``write``,
 
 The firmware runs in a greenlet (:func:`run_sync`): each register access switches to
 the simulator's coroutine, which performs it and switches back, with no thread hop.
+
+The board top (:class:`hdl.platform.BridgeTop`: the coprocessor behind the UART
+bridge) has no AXI4-Lite port: :class:`UartStream` is a byte stream on its ``rx`` and
+``tx`` pins (cocotbext-uart's models), under the host's own
+:class:`~hdl.contract.bridge.SerialBus`, as a board's serial port would be.
 """
 
 import logging
@@ -30,12 +35,15 @@ from greenlet import getcurrent, greenlet
 
 from firmware.driver import bus_operation
 
-# cocotbext-axi 0.1.28 still calls setimmediatevalue, deprecated in cocotb 2.
-warnings.filterwarnings("ignore", category=DeprecationWarning, module=r"cocotbext\.axi")
+# cocotbext-axi 0.1.28 and cocotbext-uart 0.1.4 still call setimmediatevalue,
+# deprecated in cocotb 2.
+warnings.filterwarnings("ignore", category=DeprecationWarning,
+                        module=r"cocotbext\.(axi|uart)")
 
-__all__ = ["DecoderTestbench", "RegisterManager", "BlockingBus", "run_sync", "CLOCK_NS"]
+__all__ = ["DecoderTestbench", "RegisterManager", "BlockingBus", "UartStream", "run_sync",
+           "await_in_simulator", "CLOCK_NS"]
 
-from .runner import CLOCK_ENV, CLOCK_NS
+from .runner import CLOCK_ENV, CLOCK_NS, uart_baud
 
 
 async def run_sync(fn, *args):
@@ -59,13 +67,35 @@ async def run_sync(fn, *args):
             req = child.switch(res)
 
 
-async def run_firmware(dut, body):
+def await_in_simulator(coro):
+    """From the firmware's greenlet (:func:`run_sync`): await ``coro`` in the
+    simulator's coroutine and return its result (or raise its exception)."""
+    main = getcurrent().parent
+    if main is None:
+        raise RuntimeError("a simulated bus is used outside run_sync()")
+    return main.switch(coro)
+
+
+async def run_firmware(dut, body, *, uart_divisor=None):
     """The jobs' test body: start the coprocessor's testbench (clock, reset; the bus
     through :class:`RegisterManager`), then run ``body(bus)`` through :func:`run_sync`
-    with ``bus`` a :class:`BlockingBus`, and return its result."""
+    with ``bus`` a :class:`BlockingBus`, and return its result.
+
+    ``uart_divisor``: the top is the board's (:class:`hdl.platform.BridgeTop`, that
+    many clock cycles a UART bit), and ``bus`` the host's
+    :class:`~hdl.contract.bridge.SerialBus` over a :class:`UartStream` on its pins
+    (counting its accesses as :class:`BlockingBus` does).
+    """
     tb = DecoderTestbench(dut)
-    await tb.start(axi=False)
-    bus = BlockingBus(RegisterManager(dut))
+    if uart_divisor is None:
+        await tb.start(axi=False)
+        bus = BlockingBus(RegisterManager(dut))
+    else:
+        from hdl.contract.bridge import SerialBus
+        from .backends import CountingBus
+        stream = UartStream(dut, divisor=uart_divisor)
+        await tb.start(axi=False, uart=True)
+        bus = CountingBus(SerialBus(stream))
     return await run_sync(body, bus)
 
 
@@ -104,17 +134,22 @@ class DecoderTestbench:
             logging.getLogger(name).setLevel(logging.WARNING)
         self.axi = None
 
-    async def start(self, *, axi=True):
+    async def start(self, *, axi=True, uart=False):
         """Start the clock (in C: ``impl="gpi"``, unless the build's wrapper runs it),
         reset, wait for the clear.
 
         ``axi=False``: no cocotbext-axi manager (a :class:`RegisterManager` drives the
-        port instead; two managers must not drive one port).
+        port instead; two managers must not drive one port). ``uart=True``: the top is
+        the board's, with ``rx`` and ``tx`` in place of the AXI4-Lite port (a
+        :class:`UartStream` drives ``rx``; make it first).
         """
+        if uart and axi:
+            raise ValueError("the board top has no AXI4-Lite port: uart=True needs axi=False")
         dut = self.dut
         dut.rst.value = 1
-        for name in ("awvalid", "wvalid", "bready", "arvalid", "rready"):
-            getattr(dut, f"s_axil__{name}").value = 0
+        if not uart:
+            for name in ("awvalid", "wvalid", "bready", "arvalid", "rready"):
+                getattr(dut, f"s_axil__{name}").value = 0
         if os.environ.get(CLOCK_ENV) != "hdl":       # else the wrapper runs the clock
             Clock(dut.clk, CLOCK_NS, unit="ns", impl="gpi").start()
         await Timer(1, "ns")
@@ -263,29 +298,74 @@ class BlockingBus:
         self._tb = manager if isinstance(manager, DecoderTestbench) else None
         self.accesses = 0
 
-    def _await(self, coro):
-        main = getcurrent().parent
-        if main is None:
-            raise RuntimeError("BlockingBus is used outside run_sync()")
-        return main.switch(coro)
-
     def read(self, addr):
         self.accesses += 1
-        return self._await(self.manager.read(addr))
+        return await_in_simulator(self.manager.read(addr))
 
     def write(self, addr, data, strb=0xF):
         self.accesses += 1
-        return self._await(self.manager.write(addr, data, strb))
+        return await_in_simulator(self.manager.write(addr, data, strb))
 
     def wait_idle(self):
-        self._await(self.manager.wait_idle())
+        await_in_simulator(self.manager.wait_idle())
 
     def batch(self, ops):
         """Run a list of operations in one visit to the simulator (``firmware.driver``)."""
         self.accesses += sum(op[0] != "wait" for op in ops)
-        return self._await(self.manager.batch(ops))
+        return await_in_simulator(self.manager.batch(ops))
 
     def reset(self):
         if self._tb is None:
             raise RuntimeError("reset needs the DecoderTestbench")
-        self._await(self._tb.reset())
+        await_in_simulator(self._tb.reset())
+
+
+class UartStream:
+    """A byte stream on the board top's UART pins, for
+    :class:`~hdl.contract.bridge.SerialBus`: ``write(data)`` sends the bytes on ``rx``
+    (cocotbext-uart's ``UartSource``), ``read(n)`` returns the next ``n`` bytes from
+    ``tx`` (its ``UartSink``), fewer if the line stays quiet for ``timeout_bits`` bit
+    times after the last byte was sent. Use it only from a function run through
+    :func:`run_sync`; make it before the testbench starts (it drives ``rx`` idle).
+
+    Parameters
+    ----------
+    dut
+        cocotb handle of the board top (``rx``, ``tx``).
+    divisor : int
+        Clock cycles a bit, as the RTL was built (:func:`.runner.uart_baud`).
+    timeout_bits : int
+        A reply byte comes within a few clock cycles of the command; this many bit times
+        of silence mean that none will.
+    """
+
+    def __init__(self, dut, *, divisor, timeout_bits=100):
+        from cocotbext.uart import UartSink, UartSource
+        if not isinstance(timeout_bits, int) or timeout_bits < 20:
+            raise ValueError(f"timeout_bits must be an integer >= 20 (two bytes), "
+                             f"not {timeout_bits!r}")
+        baud = uart_baud(divisor)
+        # The models log each byte at INFO, and their banner at start-up.
+        for pin in (dut.rx, dut.tx):
+            logging.getLogger(f"cocotb.{pin._path}").setLevel(logging.WARNING)
+        self.source = UartSource(dut.rx, baud=baud, bits=8, stop_bits=1)
+        self.sink = UartSink(dut.tx, baud=baud, bits=8, stop_bits=1)
+        self.timeout_ns = timeout_bits * divisor * CLOCK_NS
+
+    def write(self, data):
+        # Queued only: the simulator sends it while the next read waits.
+        self.source.write_nowait(data)
+
+    def read(self, n):
+        return await_in_simulator(self._read(n))
+
+    async def _read(self, n):
+        await self.source.wait()          # the command is out
+        got = bytearray()
+        while len(got) < n:
+            if self.sink.empty():
+                await self.sink.wait(self.timeout_ns, "ns")
+                if self.sink.empty():
+                    break
+            got += self.sink.read_nowait(min(n - len(got), self.sink.count()))
+        return bytes(got)

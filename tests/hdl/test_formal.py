@@ -1,10 +1,12 @@
-"""Formal properties of the RTL (``hdl/properties.py``), checked by SymbiYosys with z3:
+"""Formal properties of the RTL (``hdl/properties.py``), checked by SymbiYosys with z3
+(boolector for the collision harness):
 proven by k-induction, and every cover reached (so that the proof is not vacuous)."""
 
 import pytest
 
 from hdl.contract.params import DecoderParams
 from hdl.properties import (AxiLiteSlaveProperties, BusyWriteProperties,
+                            CollisionProperties, CoprocessorCollisionProperties,
                             DecoderProperties, ResetProperties, check)
 
 DEPTH = 24      # > the acceptance bound (17 cycles), so the induction sees a whole wait
@@ -57,3 +59,34 @@ def test_a_reset_from_any_state_leaves_the_reset_values(mode, depth, tmp_path):
     summary = check(ResetProperties(SMALL), mode, depth=depth, workdir=tmp_path)
     print(summary)
     assert "DONE (PASS" in summary
+
+
+# The two-decoder harness of the table's collisions: z3 takes over ten minutes for step
+# 13 of it, boolector seconds (docs/verification.md); depth 13 holds the clear after
+# reset, a table commit and a first decode, the update of a second decode is deeper.
+TINY = DecoderParams(neurons=2, dims=1, width=4, lanes=1, centre_frac=0)
+TINY_L2 = DecoderParams(neurons=4, dims=1, width=4, lanes=2, centre_frac=0)
+
+
+@pytest.mark.parametrize("params,mode,depth", [(TINY, "bmc", 13), (TINY, "cover", 13),
+                                               (TINY_L2, "bmc", 11)])
+def test_a_read_that_collides_with_a_write_is_never_used(params, mode, depth, tmp_path):
+    """What makes ``no_rw_check`` on the table's banks sound (hdl/memory.py): a decoder
+    whose colliding reads return arbitrary values answers as one whose reads do not."""
+    summary = check(CollisionProperties(params), mode, depth=depth, workdir=tmp_path,
+                    solver="boolector")
+    assert "PASS" in summary
+    if mode == "cover":
+        assert summary.count("reached cover statement") == 2
+
+
+@pytest.mark.parametrize("mode,depth", [("bmc", 12), ("cover", 10)])
+def test_the_shared_engines_gated_reads_after_a_collision_are_never_used(mode, depth,
+                                                                          tmp_path):
+    """The same for the coprocessor's decoders, which share an engine and read through
+    the block RAM's output reset (the board's design)."""
+    summary = check(CoprocessorCollisionProperties(TINY), mode, depth=depth,
+                    workdir=tmp_path, solver="boolector")
+    assert "PASS" in summary
+    if mode == "cover":
+        assert summary.count("reached cover statement") == 1

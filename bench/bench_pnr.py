@@ -1,0 +1,63 @@
+"""Place and route on the ULX3S's ECP5-85F (speed 6): Fmax, critical path, resources
+and decode time of the default coprocessor (5 decoders, N = 128, n = 2, W = 8) for
+L = 1, 2, 4, 8 lanes, and of L = 1 over several seeds (how much Fmax moves with the
+placement alone). Each run is ``hdl.pnr.place_and_route`` on the exact text of
+``mba verilog --top coprocessor --lanes L`` (a few minutes each on one core).
+
+    .venv/bin/python bench/bench_pnr.py [--lanes 1 2 4 8] [--seeds 1 2 3] [--json OUT]
+
+Figures: docs/fpga.md, section 9.
+"""
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from hdl.contract.params import DecoderParams  # noqa: E402
+from hdl.coprocessor import DEFAULT_DECODERS  # noqa: E402
+from hdl.pnr import ECP5_GOAL_MHZ, decode_figures, place_and_route, tool_versions  # noqa: E402
+from hdl.verilog import coprocessor_verilog  # noqa: E402
+
+
+def one(lanes, seed):
+    p = DecoderParams(lanes=lanes)
+    text = coprocessor_verilog([p] * DEFAULT_DECODERS, name="mba_coprocessor")
+    t = time.time()
+    rep = place_and_route(text, "mba_coprocessor", freq_mhz=ECP5_GOAL_MHZ, seed=seed)
+    rep["wall_s"] = round(time.time() - t, 1)
+    rep["lanes"] = lanes
+    rep["decode"] = decode_figures(p, rep["fmax_mhz"])
+    return rep
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--lanes", type=int, nargs="+", default=[1, 2, 4, 8])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3],
+                    help="seeds for L = 1 (the other L: seed 1)")
+    ap.add_argument("--json", metavar="OUT", help="write every report here")
+    args = ap.parse_args(argv)
+    print("tools:", tool_versions())
+    runs = []
+    for lanes in args.lanes:
+        for seed in (args.seeds if lanes == 1 else [1]):
+            rep = one(lanes, seed)
+            runs.append(rep)
+            d, cp = rep["decode"], rep["critical_path"]
+            print(f"L={lanes} seed={seed}: {rep['luts']} LUT4 ({100 * rep['use']['luts']:.1f}%), "
+                  f"{rep['ffs']} FF, {rep['ramb16']} DP16KD, {rep['mult18x18']} MULT18X18D, "
+                  f"Fmax {rep['fmax_mhz']:.2f} MHz; decode {d['cycles']} cycles = {d['ns']} ns "
+                  f"({d['per_second']:,}/s); path {cp['delay_ns']} ns, "
+                  f"{rep['logic_levels']} levels, {cp['from']} -> {cp['to']} "
+                  f"[{rep['wall_s']} s]", flush=True)
+    if args.json:
+        Path(args.json).write_text(json.dumps(runs, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

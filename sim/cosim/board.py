@@ -1,0 +1,150 @@
+"""A simulated board on a pseudo-terminal: the board top's RTL
+(:class:`hdl.platform.BridgeTop`) under cocotb, its UART pins wired to a pty, so that
+``mba run --backend serial --port /dev/pts/N`` (pyserial's own ``serial.Serial`` on
+the pty's device) talks to it as to a board on a cable.
+
+:func:`simulated_board` (in the host's process) builds the board top's Verilog for the
+given decoder shapes and runs this module as a cocotb test in a thread; the test
+opens the pty, writes its device's name where the host waits for it, and moves bytes
+between the pty and cocotbext-uart's models on ``rx`` and ``tx``
+(:class:`~.testbench.UartStream`). While the bridge waits for a command (no byte on
+either line for :data:`QUIET_BITS` bit times) the simulation waits on the pty and
+simulated time stands still, so a host that thinks between commands costs no
+simulated cycles. The board serves any number of host sessions, one after another,
+until :func:`simulated_board` ends or no byte comes for ``idle_s`` seconds.
+
+The docs' and tests' way to try the serial backend without a board (``docs/serial.md``).
+"""
+
+import contextlib
+import json
+import os
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+__all__ = ["simulated_board", "QUIET_BITS"]
+
+BOARD_ENV = "MBA_BOARD_JOB"
+#: Bit times of silence on both lines after which the bridge waits for a command: a
+#: reply starts within a few clock cycles of a command's last byte.
+QUIET_BITS = 20
+
+
+@contextlib.contextmanager
+def simulated_board(shapes, *, build_root, sim="icarus", divisor=8, idle_s=60.0,
+                    start_timeout_s=120.0):
+    """Run a simulated board of ``shapes`` (one decoder each) while the ``with`` body
+    runs; yields the device path of its serial port.
+
+    Parameters
+    ----------
+    shapes : sequence of DecoderParams
+    build_root : path
+        Where the Verilog is built (:func:`.closed_loop.build_top`).
+    sim : str
+        ``icarus`` or ``verilator``.
+    divisor : int
+        Clock cycles a UART bit (the host's baud rate does not matter on a pty).
+    idle_s : float
+        The simulation ends by itself after this many seconds without a byte.
+    start_timeout_s : float
+        How long to wait for the simulation to open its port.
+    """
+    from hdl.contract.errors import MbaError
+    from . import runner
+    from .closed_loop import build_top
+    if not hasattr(os, "openpty"):
+        raise MbaError("a simulated board needs pseudo-terminals (os.openpty)")
+    if not idle_s > 0 or not start_timeout_s > 0:
+        raise ValueError(f"idle_s and start_timeout_s must be > 0, not {idle_s!r}, "
+                         f"{start_timeout_s!r}")
+    built = build_top(sim, list(shapes), build_root=build_root, uart_divisor=divisor)
+    with tempfile.TemporaryDirectory(prefix="mba-board-") as tmp:
+        job = {"port_file": str(Path(tmp) / "port"), "stop_file": str(Path(tmp) / "stop"),
+               "divisor": divisor, "idle_s": idle_s}
+        (Path(tmp) / "job.json").write_text(json.dumps(job))
+        ended = []
+
+        def serve():
+            try:
+                runner.run(built, "sim.cosim.board", test_dir=Path(__file__).parent,
+                           extra_env={BOARD_ENV: str(Path(tmp) / "job.json"),
+                                      **runner.JOB_LOG_ENV})
+            except BaseException as exc:      # SystemExit from a failed test, too
+                ended.append(exc)
+            ended.append(None)
+
+        thread = threading.Thread(target=serve, name="mba-simulated-board", daemon=True)
+        thread.start()
+        port = Path(job["port_file"])
+        deadline = time.monotonic() + start_timeout_s
+        while not port.exists():
+            if ended or time.monotonic() > deadline:
+                Path(job["stop_file"]).touch()
+                raise MbaError(f"the simulated board did not open its port "
+                               f"({'it ended' if ended else f'within {start_timeout_s:g} s'})")
+            time.sleep(0.05)
+        try:
+            yield port.read_text().strip()
+        finally:
+            Path(job["stop_file"]).touch()
+            thread.join()
+
+
+try:
+    import cocotb
+except ImportError:  # pragma: no cover
+    cocotb = None
+
+if cocotb is not None and os.environ.get(BOARD_ENV):
+    @cocotb.test()
+    async def board(dut):
+        import select
+        import tty
+
+        from cocotb.triggers import Timer
+
+        from hdl.contract.fileio import atomic_write_text
+        from .runner import CLOCK_NS
+        from .testbench import DecoderTestbench, UartStream
+        job = json.loads(Path(os.environ[BOARD_ENV]).read_text())
+        master, slave = os.openpty()
+        # raw until the host sets its own mode: no echo, no line editing of commands;
+        # the slave stays open here, so the master never reads a hang-up between hosts
+        tty.setraw(slave)
+        os.set_blocking(master, False)
+        uart = UartStream(dut, divisor=job["divisor"])
+        await DecoderTestbench(dut).start(axi=False, uart=True)
+        atomic_write_text(job["port_file"], os.ttyname(slave))
+        bit = Timer(job["divisor"] * CLOCK_NS, "ns")
+        stop = Path(job["stop_file"])
+        quiet = 0
+        last_byte = time.monotonic()
+        try:
+            while not stop.exists():
+                idle = uart.source.idle() and uart.sink.idle() and uart.sink.empty()
+                quiet = quiet + 1 if idle else 0
+                if quiet > QUIET_BITS:
+                    # the bridge waits for a command: wait for the host, time stands still
+                    ready, _, _ = select.select([master], [], [], 0.1)
+                    if not ready:
+                        if time.monotonic() - last_byte > job["idle_s"]:
+                            break
+                        continue
+                else:
+                    await bit
+                try:
+                    data = os.read(master, 4096)
+                except BlockingIOError:
+                    data = b""
+                if data:
+                    uart.source.write_nowait(data)
+                    last_byte = time.monotonic()
+                if not uart.sink.empty():
+                    os.write(master, bytes(uart.sink.read_nowait()))
+                    last_byte = time.monotonic()
+        finally:
+            os.close(master)
+            os.close(slave)
