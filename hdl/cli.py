@@ -93,6 +93,33 @@ def register(sub):
     p.set_defaults(func=_regmap)
 
 
+def _starts(prefix):
+    return lambda p: read_head(p, len(prefix)) == prefix
+
+
+#: What ``mba build --platform ulx3s`` leaves beside the plan's own files, by name.
+ECP5_BUILD_KINDS = {
+    "mba_top.bit": OutputKind("an ECP5 bitstream", _starts(b"\xff\x00Part: LFE5U")),
+    "mba_top.svf": OutputKind("an SVF file of ecppack", _starts(b"HDR\t0;")),
+    "mba_top.config": OutputKind("a Trellis text configuration", _starts(b".device LFE5U")),
+    "mba_top.tim": OutputKind("a nextpnr log", _starts(b"Info: ")),
+    "mba_top.report.json": json_kind("a nextpnr report JSON", lambda d: isinstance(d, dict)
+                                     and {"fmax", "utilization"} <= d.keys()),
+    "mba_top.json": YOSYS_NETLIST,
+    "mba_top.stat.json": YOSYS_NETLIST,
+    "mba_top.rpt": OutputKind("a yosys log", lambda p: b"Yosys Open SYnthesis Suite"
+                              in read_head(p, 512)),
+    "utilisation.json": SYNTH_REPORT,
+    "program.sh": OutputKind("the board's program.sh", _starts(b"#!/bin/sh\n# Load the "
+                                                                b"bitstream into the ULX3S")),
+}
+
+
+def build_kinds(files):
+    """The kind of each file ``mba build`` writes (``files``: names in --out)."""
+    return {f: ECP5_BUILD_KINDS.get(f, AMARANTH_GENERATED) for f in files}
+
+
 def _add_top_options(p):
     p.add_argument("--top", default="decoder", metavar="decoder|coprocessor",
                    help="one decoder (default) or the coprocessor")
@@ -265,8 +292,7 @@ def _build(args):
                        baud=args.baud)
             report = None
         files = sorted(str(p.relative_to(tmp)) for p in Path(tmp).rglob("*") if p.is_file())
-        check_output_dir(out, {f: AMARANTH_GENERATED for f in files}, force=args.force,
-                         option="--out")
+        check_output_dir(out, build_kinds(files), force=args.force, option="--out")
         for f in files:
             try:
                 (out / f).parent.mkdir(parents=True, exist_ok=True)

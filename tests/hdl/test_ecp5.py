@@ -9,6 +9,9 @@ import re
 import pytest
 
 from sim.cli import main
+from hdl.cli import build_kinds
+from hdl.contract.errors import MbaError
+from hdl.contract.fileio import check_output_dir
 from hdl.contract.params import DecoderParams
 from hdl.memory import NeuronMemory
 from hdl.platform import build_plan
@@ -68,6 +71,16 @@ def test_a_small_coprocessor_builds_to_a_bitstream_that_meets_the_board_clock(tm
     assert rep["cells"]["TRELLIS_FF"] == rep["ffs"] and rep["luts"] > 0
     assert rep["decoders"] == [DecoderParams(neurons=16).to_dict()] * 2
     assert "openFPGALoader --board ulx3s mba_top.bit" in (out / "program.sh").read_text()
+    # a second build may write over this one's files, and over nothing else
+    names = sorted(p.name for p in out.iterdir())
+    check_output_dir(out, build_kinds(names), option="--out")
+    for name in ("mba_top.bit", "mba_top.tim", "utilisation.json", "program.sh",
+                 "mba_top.stat.json"):
+        foreign = out / name
+        foreign.write_text("a file of the user's\n")
+        with pytest.raises(MbaError, match=f"--out .*{name}.*--force"):
+            check_output_dir(out, build_kinds(names), option="--out")
+        foreign.unlink()
 
 
 def test_synth_on_the_ulx3s_places_and_routes_with_the_xc2v_reports_fields(tmp_path, capsys):
