@@ -54,8 +54,8 @@ def main(argv=None):
                   f"({d['per_second']:,}/s); path {cp['delay_ns']} ns, "
                   f"{rep['logic_levels']} levels, {cp['from']} -> {cp['to']} "
                   f"[{rep['wall_s']} s]", flush=True)
-    if args.json:
-        Path(args.json).write_text(json.dumps(runs, indent=1) + "\n")
+            if args.json:                # after each run: a long one may be stopped
+                Path(args.json).write_text(json.dumps(runs, indent=1) + "\n")
     return 0
 
 

@@ -32,9 +32,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import signal
 import sys
-import threading
 import time
 import traceback
 from dataclasses import replace
@@ -264,36 +262,6 @@ def run_sweep(sweep, out, *, scheduler=None, workers=None, progress=None,
     return result
 
 
-class _CtrlC:
-    """Remembers a SIGINT while the runs are waited for, so that a Ctrl-C is not lost
-    when the KeyboardInterrupt it raises lands in a library that swallows it (a sweep
-    ran to its end after a Ctrl-C once, on a loaded machine): the loop raises it
-    again when the next run or training completes."""
-
-    def __enter__(self):
-        self.seen = threading.Event()
-        self.old = None
-        if threading.current_thread() is threading.main_thread():
-            old = signal.getsignal(signal.SIGINT)
-            if old is not signal.SIG_IGN:            # an ignored SIGINT stays ignored
-                self.old = old
-                signal.signal(signal.SIGINT, self._handler)
-        return self
-
-    def _handler(self, signum, frame):
-        self.seen.set()
-        raise KeyboardInterrupt
-
-    def check(self):
-        if self.seen.is_set():
-            raise KeyboardInterrupt
-
-    def __exit__(self, *exc):
-        if self.old is not None:
-            signal.signal(signal.SIGINT, self.old)
-        return False
-
-
 def _run(sweep, out, runs, todo, result, client, cluster, progress, evaluate, log):
     from distributed import as_completed
     try:
@@ -310,32 +278,29 @@ def _run(sweep, out, runs, todo, result, client, cluster, progress, evaluate, lo
                        dynamic_ncols=True)
         pending = list(futures) + list(graph.trainings)
         n = 0
-        with _CtrlC() as ctrl_c:
-            for fut in as_completed(pending):
-                ctrl_c.check()
-                if fut in graph.trainings:
-                    graph.trained(fut)
-                    continue
-                run = futures[fut]
-                n += 1
-                try:
-                    res = fut.result()
-                except Exception as exc:        # the run's own failure, or its worker died
-                    _failed(out, run, exc)
-                    result.failed.append(run.id)
-                    log(f"[{n}/{len(todo)}] {run.id} FAILED: {type(exc).__name__}: "
-                        f"{str(exc).splitlines()[0] if str(exc) else ''}")
-                else:
-                    _write_run(out, sweep, run, res, graph.train_seconds(run))
-                    result.done.append(run.id)
-                    if bar is None:
-                        recs = res["records"]
-                        log(f"[{n}/{len(todo)}] {run.id}: reached "
-                            f"{sum(r['reached'] for r in recs)}/{len(recs)} "
-                            f"({res['seconds']:.1f} s)")
-                if bar is not None:
-                    bar.update(1)
-                fut.release()
+        for fut in as_completed(pending):
+            if fut in graph.trainings:
+                graph.trained(fut)
+                continue
+            run = futures[fut]
+            n += 1
+            try:
+                res = fut.result()
+            except Exception as exc:        # the run's own failure, or its worker died
+                _failed(out, run, exc)
+                result.failed.append(run.id)
+                log(f"[{n}/{len(todo)}] {run.id} FAILED: {type(exc).__name__}: "
+                    f"{str(exc).splitlines()[0] if str(exc) else ''}")
+            else:
+                _write_run(out, sweep, run, res, graph.train_seconds(run))
+                result.done.append(run.id)
+                if bar is None:
+                    recs = res["records"]
+                    log(f"[{n}/{len(todo)}] {run.id}: reached {sum(r['reached'] for r in recs)}"
+                        f"/{len(recs)} ({res['seconds']:.1f} s)")
+            if bar is not None:
+                bar.update(1)
+            fut.release()
         if bar is not None:
             bar.close()
     finally:

@@ -435,7 +435,10 @@ def test_interrupted_sweep_resumes_without_redoing_runs(tmp_path):
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "sim.cli", "sweep", str(path), "--out", str(out),
            "--workers", "1", "--no-progress"]
-    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    # SIGINT as a terminal gives it, whatever the test runner inherited (a shell's
+    # background job ignores SIGINT, and its children with it)
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 300
     while len(list(out.glob("*/run.json"))) < 3:
         assert proc.poll() is None and time.monotonic() < deadline
