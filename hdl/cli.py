@@ -9,9 +9,11 @@ from pathlib import Path
 
 from .contract.options import (add_decoder_options, add_learning_options,
                                learning_from_args, params_from_args)
+from .contract.bridge import DEFAULT_BAUD
 from .contract.errors import MbaError
 from .contract.fileio import (AMARANTH_GENERATED, FORCE_HELP, VERILOG, OutputKind,
-                              check_output_dir, check_overwrite, json_kind, read_head)
+                              check_output_dir, check_overwrite, json_kind, magic_kind,
+                              read_head)
 
 TOPS = ("decoder", "coprocessor")
 #: ``mba synth --platform``: the xc2v2000 estimate, or place and route on the ULX3S's ECP5.
@@ -81,7 +83,8 @@ def register(sub):
     p.add_argument("--out", required=True, metavar="DIR", help="directory of the plan")
     p.add_argument("--decoders", type=int, default=5, metavar="K",
                    help="decoders in the coprocessor (default 5)")
-    p.add_argument("--baud", type=int, default=115200, help="UART bit rate (default 115200)")
+    p.add_argument("--baud", type=int, default=DEFAULT_BAUD,
+                   help=f"UART bit rate (default {DEFAULT_BAUD})")
     add_decoder_options(p)
     add_learning_options(p)
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
@@ -93,16 +96,12 @@ def register(sub):
     p.set_defaults(func=_regmap)
 
 
-def _starts(prefix):
-    return lambda p: read_head(p, len(prefix)) == prefix
-
-
 #: What ``mba build --platform ulx3s`` leaves beside the plan's own files, by name.
 ECP5_BUILD_KINDS = {
-    "mba_top.bit": OutputKind("an ECP5 bitstream", _starts(b"\xff\x00Part: LFE5U")),
-    "mba_top.svf": OutputKind("an SVF file of ecppack", _starts(b"HDR\t0;")),
-    "mba_top.config": OutputKind("a Trellis text configuration", _starts(b".device LFE5U")),
-    "mba_top.tim": OutputKind("a nextpnr log", _starts(b"Info: ")),
+    "mba_top.bit": magic_kind("an ECP5 bitstream", b"\xff\x00Part: LFE5U"),
+    "mba_top.svf": magic_kind("an SVF file of ecppack", b"HDR\t0;"),
+    "mba_top.config": magic_kind("a Trellis text configuration", b".device LFE5U"),
+    "mba_top.tim": magic_kind("a nextpnr log", b"Info: "),
     "mba_top.report.json": json_kind("a nextpnr report JSON", lambda d: isinstance(d, dict)
                                      and {"fmax", "utilization"} <= d.keys()),
     "mba_top.json": YOSYS_NETLIST,
@@ -110,8 +109,8 @@ ECP5_BUILD_KINDS = {
     "mba_top.rpt": OutputKind("a yosys log", lambda p: b"Yosys Open SYnthesis Suite"
                               in read_head(p, 512)),
     "utilisation.json": SYNTH_REPORT,
-    "program.sh": OutputKind("the board's program.sh", _starts(b"#!/bin/sh\n# Load the "
-                                                                b"bitstream into the ULX3S")),
+    "program.sh": magic_kind("the board's program.sh",
+                             b"#!/bin/sh\n# Load the bitstream into the ULX3S"),
 }
 
 

@@ -121,19 +121,12 @@ class Coprocessor(wiring.Component):
             "busy": Out(1),
         })
 
-    def _probe(self, m, k):
-        """Decoder ``k``'s collision probe, ORed into ``collision_probe`` (formal
-        harnesses only; :class:`~.memory.NeuronMemory`), or None."""
-        if self.collision_probe is None:
-            return None
-        probe = Signal(name=f"decoder{k}_collision")
-        self._probes.append(probe)
-        return probe
-
     def elaborate(self, platform):
         m = Module()
         K = len(self.decoders)
-        self._probes = []
+        # formal harnesses only: one collision probe per decoder, ORed into ours
+        probes = [Signal(name=f"decoder{k}_collision") if self.collision_probe is not None
+                  else None for k in range(K)]
         m.submodules.axi = axi = AxiLiteSlave(addr_width=COPRO_ADDR_WIDTH)
         wiring.connect(m, wiring.flipped(self.s_axil), axi.axi)
         bus = axi.reg
@@ -145,7 +138,7 @@ class Coprocessor(wiring.Component):
             if len(group) == 1:
                 k, = group
                 cores[k] = m.submodules[f"decoder{k}"] = DecoderCore(
-                    p, learning=self.learning[k], collision_probe=self._probe(m, k))
+                    p, learning=self.learning[k], collision_probe=probes[k])
                 continue
             m.submodules[f"engine{g}"] = engine = DecodeEngine(p)
             m.submodules[f"selector{g}"] = selector = EngineSelector(p, count=len(group))
@@ -153,7 +146,7 @@ class Coprocessor(wiring.Component):
             m.d.comb += [engine.start.eq(selector.start), engine.clear.eq(selector.clear)]
             for j, k in enumerate(group):
                 cores[k] = state = DecoderState(p, learning=self.learning[k], shared=True,
-                                                collision_probe=self._probe(m, k))
+                                                collision_probe=probes[k])
                 m.submodules[f"decoder{k}"] = state
                 wiring.connect(m, selector.decoders[j], state.engine)
                 m.d.comb += [
@@ -214,5 +207,5 @@ class Coprocessor(wiring.Component):
             rdata = rdata | c.bus.rdata
         m.d.comb += bus.rdata.eq(rdata)
         if self.collision_probe is not None:
-            m.d.comb += self.collision_probe.eq(Cat(self._probes).any())
+            m.d.comb += self.collision_probe.eq(Cat(probes).any())
         return m

@@ -26,7 +26,8 @@ from .bus import SLVERR, AxiLiteSlave
 from .contract.errors import MbaError
 
 __all__ = ["AxiLiteSlaveProperties", "DecoderProperties", "BusyWriteProperties",
-           "ResetProperties", "CollisionProperties", "CoprocessorCollisionProperties", "check", "sby_available", "SOLVERS"]
+           "ResetProperties", "CollisionProperties", "CoprocessorCollisionProperties",
+           "check", "sby_available", "SOLVERS"]
 
 
 def _held(m, valid, ready, payload, name):
@@ -43,6 +44,21 @@ def _held(m, valid, ready, payload, name):
         m.d.sync += last.eq(value)
         steady = steady & (value == last)
     return waiting, steady
+
+
+def _ever(m, cond, name):
+    """A flag that rises in the cycle after the first one with ``cond`` and stays up
+    (for the covers: "this has happened")."""
+    flag = Signal(name=name)
+    with m.If(cond):
+        m.d.sync += flag.eq(1)
+    return flag
+
+
+def _collided_in_decode(m, probe, busy):
+    """:func:`_ever` of a collision (``probe``) while ``busy`` again after the clear that
+    follows reset (the collision harnesses' covers)."""
+    return _ever(m, ~ResetSignal() & probe & _busy_after_clear(m, busy), "in_decode")
 
 
 def _busy_after_clear(m, busy):
@@ -189,9 +205,7 @@ class AxiLiteSlaveProperties(wiring.Component):
         # ------------------------------------------------------------ not vacuous
         # A read accepted while the manager kept a write waiting the whole time, and
         # then the write: the other channel is served too.
-        read_past_write = Signal()
-        with m.If(r_acc & axi.awvalid & axi.wvalid):
-            m.d.sync += read_past_write.eq(1)
+        read_past_write = _ever(m, r_acc & axi.awvalid & axi.wvalid, "read_past_write")
         m.d.comb += [
             Cover(axi.bvalid & axi.bready & (axi.bresp == SLVERR)),
             Cover(axi.rvalid & axi.rready & (axi.rresp == 0)),
@@ -428,9 +442,7 @@ class BusyWriteProperties(wiring.Component):
                                & (a.bus.err == b.bus.err))
         m.d.comb += Assert((a.busy == b.busy) & (a.irq == b.irq))
         # Not vacuous: a write withheld, then a read answered by both.
-        did = Signal()
-        with m.If(skip):
-            m.d.sync += did.eq(1)
+        did = _ever(m, skip, "did")
         m.d.comb += Cover(did & ~skip & a.bus.ack & ~a.bus.write)
         return m
 
@@ -502,9 +514,9 @@ class CollisionProperties(wiring.Component):
     """The neuron table's read-write collisions never matter, so ``no_rw_check`` on its
     banks (:mod:`~.memory`) is sound: two decoders (:class:`~.decoder.DecoderCore`, a
     small shape) side by side, driven alike by one free requester and one free
-    ``start`` (not during a request); in the second, every read that follows a collision (its address written
-    by either port in the read's cycle) returns an arbitrary value, chosen anew by the
-    solver each time.
+    ``start`` (not during a request); in the second, every read that follows a
+    collision (its address written by either port in the read's cycle) returns an
+    arbitrary value, chosen anew by the solver each time.
 
     Asserted: after reset, at every cycle the two answer the bus alike (ack, data,
     err) and agree on BUSY and irq. So whatever a block RAM returns on a collision
@@ -555,15 +567,11 @@ class CollisionProperties(wiring.Component):
         from .contract.regmap import register_map
         rm = register_map(self.params)
         status = rm["STATUS"]
-        busy_again = _busy_after_clear(m, a.busy)
-        in_decode, committed, idle = Signal(), Signal(), Signal()
-        with m.If(~rst & probe & busy_again):
-            m.d.sync += in_decode.eq(1)
+        in_decode = _collided_in_decode(m, probe, a.busy)
         table_ctrl = rm["TABLE_CTRL"].offset
-        with m.If(~rst & a.bus.ack & a.bus.write & ~a.bus.err & (a.bus.addr == table_ctrl)):
-            m.d.sync += committed.eq(1)
-        with m.If(~rst & probe & ~a.busy & committed):
-            m.d.sync += idle.eq(1)
+        committed = _ever(m, ~rst & a.bus.ack & a.bus.write & ~a.bus.err
+                          & (a.bus.addr == table_ctrl), "committed")
+        idle = _ever(m, ~rst & probe & ~a.busy & committed, "idle")
         read = ~rst & a.bus.ack & ~a.bus.write & ~a.bus.err
         done, created = (a.bus.rdata[status.field(f).lsb] for f in ("DONE", "CREATED"))
         ended = read & (a.bus.addr == status.offset) & done
@@ -617,9 +625,6 @@ class CoprocessorCollisionProperties(wiring.Component):
                 m.d.comb += Assume(steady)
         with m.If(~rst):
             m.d.comb += Assert((a.irq == b.irq) & (a.irqs == b.irqs) & (a.busy == b.busy))
-        busy_again = _busy_after_clear(m, a.busy)
-        in_decode = Signal()
-        with m.If(~rst & probe & busy_again):
-            m.d.sync += in_decode.eq(1)
+        in_decode = _collided_in_decode(m, probe, a.busy)
         m.d.comb += Cover(in_decode & axi.rvalid & axi.rready & ~a.busy)
         return m

@@ -27,7 +27,7 @@ from collections import Counter
 from pathlib import Path
 
 from .contract.errors import MbaError
-from .tools import run_yosys
+from .tools import run_yosys, yosys_cells
 
 __all__ = ["XC2V2000", "SynthReport", "synthesise", "yosys_script", "lut_levels",
            "LUTRAM_LUTS", "GOAL"]
@@ -135,8 +135,7 @@ def synthesise(verilog_text, top, *, widelut=False, workdir=None, keep=None):
             stat, netlist = run(wd)
     else:
         stat, netlist = run(workdir)
-    cells = dict(stat["design"]["num_cells_by_type"])
-    cells = {k: v for k, v in cells.items() if not k.startswith("$")}
+    cells = yosys_cells(stat)
     depth, path = lut_levels(netlist, top)
     return _report(top, widelut, cells, depth, path)
 

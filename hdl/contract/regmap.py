@@ -19,8 +19,8 @@ from dataclasses import dataclass, field
 
 from .params import DecoderParams, PR_BITS, RAW_BITS, SCALE_BITS, SHIFT_BITS
 
-__all__ = ["Field", "Register", "RegisterMap", "register_map", "WINDOW_BYTES", "GLOBAL_BASE", "ID_VALUE",
-           "COPRO_ID", "GLOBAL_REGISTERS", "GLOBAL_ADDR", "DecodeResult"]
+__all__ = ["Field", "Register", "RegisterMap", "register_map", "WINDOW_BYTES", "GLOBAL_BASE",
+           "ID_VALUE", "COPRO_ID", "GLOBAL_REGISTERS", "GLOBAL_ADDR", "DecodeResult"]
 
 #: Bytes of one decoder's register window.
 WINDOW_BYTES = 0x1000
