@@ -69,9 +69,9 @@ def main():
     ap.add_argument("--quick", action="store_true", help="N in {32, 128} only")
     args = ap.parse_args()
     ns = (32, 128) if args.quick else (32, 128, 512)
-    print("decode latency, cycles (RTL measured / formula ceil(H/L) + 3 + u), u = neurons updated")
+    print("decode latency, cycles (RTL measured / formula decode_cycles: ceil(H/L) + 8, + u + 7 when u > 0), u = neurons updated")
     print("full scan: neuron N-1 in use (H = N); sparse: neurons 0..2 only (H = 0, 1, 3)")
-    print(f"{'N':>5} {'L':>3} {'create u=0':>14} {'u=1':>12} {'u=2':>12}  goal u=1 (N/L+8+1)"
+    print(f"{'N':>5} {'L':>3} {'create u=0':>14} {'u=1':>12} {'u=2':>12}   old goal u=1 (N/L+8+1)"
           f"  {'sparse u=0':>10} {'u=1':>5} {'u=2':>5}")
     for n in ns:
         for lanes in (1, 2, 4, 8):

@@ -11,7 +11,7 @@ import os
 import random
 
 import cocotb
-from cocotb.triggers import ClockCycles, RisingEdge
+from cocotb.triggers import ClockCycles, ReadOnly, RisingEdge
 
 from hdl.contract.model import ArmDecoderModel, OKAY, SLVERR
 from hdl.contract.params import LearningParams
@@ -181,4 +181,5 @@ async def test_irq_follows_done(dut):
         assert await tb.write_resp(last_input, 17 * k) == OKAY
         assert dut.irq.value == 0
         await RisingEdge(dut.irq)
+        await ReadOnly()        # busy settles in the same time step, maybe later
         assert dut.busy.value == 0

@@ -12,14 +12,18 @@ from amaranth import *
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-from .contract.params import SHIFT_BITS
+from .contract.params import MUL_LATENCY, SHIFT_BITS
 from .threshold_update import shift_right
 
 __all__ = ["CentreUpdate"]
 
 
 class CentreUpdate(wiring.Component):
-    """Combinational eq. (1) for one neuron of ``dims`` coordinates.
+    """Eq. (1) for one neuron of ``dims`` coordinates, in a pipeline: ``c_new`` is the
+    update of the ``s``, ``c`` and ``t`` of ``latency`` cycles before. The operands go
+    out in the inputs' cycle; the shared multipliers return their products
+    ``MUL_LATENCY`` cycles later; the rate shift is registered, then C + step and the
+    saturation give ``c_new``.
 
     Parameters
     ----------
@@ -36,18 +40,17 @@ class CentreUpdate(wiring.Component):
     t : In(unsigned(tw))
         The neuron's threshold before eq. (2).
     alpha_shift : In(SHIFT_BITS)
-    load : In(1)
-        ``c_new`` = ``s`` (a created neuron's centre).
-    zero : In(1)
-        ``c_new`` = 0 (a cleared or pruned neuron); ``load`` wins.
     mul_a : Out(signed(cw + 1)) array
         ``S_i - C_ji``.
     mul_b : Out(signed(tw + 1)) array
         ``T_j``.
     product : In(signed) array
-        ``mul_a * mul_b`` from the shared multipliers.
+        ``mul_a * mul_b`` from the shared multipliers, ``MUL_LATENCY`` cycles later.
     c_new : Out(unsigned(cw)) array
     """
+
+    #: Cycles from the inputs to their ``c_new``: the product, then the shift.
+    latency = MUL_LATENCY + 1
 
     def __init__(self, *, dims, cw, tw):
         for name, v in (("dims", dims), ("cw", cw), ("tw", tw)):
@@ -59,8 +62,6 @@ class CentreUpdate(wiring.Component):
             "c": In(unsigned(cw)).array(dims),
             "t": In(unsigned(tw)),
             "alpha_shift": In(SHIFT_BITS),
-            "load": In(1),
-            "zero": In(1),
             "mul_a": Out(signed(cw + 1)).array(dims),
             "mul_b": Out(signed(tw + 1)).array(dims),
             "product": In(signed(cw + tw + 2)).array(dims),
@@ -71,26 +72,31 @@ class CentreUpdate(wiring.Component):
         m = Module()
         cw, tw = self.cw, self.tw
         top = (1 << cw) - 1
+        # The rate waits for the product; C for the step.
+        shift = self.alpha_shift
+        for d in range(MUL_LATENCY):
+            nxt = Signal.like(shift, name=f"alpha_shift_d{d + 1}")
+            m.d.sync += nxt.eq(shift)
+            shift = nxt
         for i in range(self.dims):
             m.d.comb += [
                 self.mul_a[i].eq(self.s[i] - self.c[i]),
                 self.mul_b[i].eq(self.t),
             ]
+            c = self.c[i]
+            for d in range(self.latency):
+                nxt = Signal.like(c, name=f"c{i}_d{d + 1}")
+                m.d.sync += nxt.eq(c)
+                c = nxt
             # |T (S - C)| < 2**(tw + cw), so floor(product / 2**cw) fits in tw + 1 bits.
             q = Signal(signed(tw + 1), name=f"q{i}")
             m.d.comb += q.eq(self.product[i][cw:cw + tw + 1])
-            step = shift_right(m, q, self.alpha_shift, f"step{i}")
+            step = Signal(signed(tw + 1), name=f"step{i}")
+            m.d.sync += step.eq(shift_right(m, q, shift, f"step{i}"))
             v = Signal(signed(tw + 2), name=f"v{i}")
-            m.d.comb += v.eq(self.c[i] + step)
-            # Saturate (negative to 0, above the top code to top), load or zero: one
-            # 4-input function per bit of (v, s) and two mode bits shared by the bits.
+            m.d.comb += v.eq(c + step)
+            # Saturate: negative to 0, above the top code to top.
             neg = v[-1]
             over = ~neg & v[cw:].any()
-            low = Signal(name=f"mode{i}_low")   # 0 (or, with high, s)
-            high = Signal(name=f"mode{i}_high") # top (or, with low, s)
-            m.d.comb += [
-                low.eq(self.load | self.zero | neg),
-                high.eq(self.load | (~self.zero & over)),
-            ]
-            m.d.comb += self.c_new[i].eq(Mux(high, Mux(low, self.s[i], top), Mux(low, 0, v[:cw])))
+            m.d.comb += self.c_new[i].eq(Mux(neg, 0, Mux(over, top, v[:cw])))
         return m

@@ -1,22 +1,27 @@
 """Control unit (Fig. 4): the FSM that sequences one decode, with its counter.
 
-Phases and their cycles (``docs/arm-decoder.md``, "Timing"):
+Phases and their cycles (``docs/arm-decoder.md``, "Timing"; the latencies are the
+contract's, :mod:`hdl.contract.params`):
 
-======== ============== =====================================================
-phase    cycles         work
-======== ============== =====================================================
-CLEAR    N/L            zero every neuron (after reset, and on CTRL.CLEAR)
-IDLE     -              bus access to the table and registers
-NORM     1              normalise S; read word 0 of every bank
-SCAN     R + 1          k = 1..R+1: read word k, distance of word k-1,
-                        track word k-2 (R = ``rows``: the words per bank that
-                        can hold a neuron in use, ceil(H/L))
-DECIDE   1              create, or choose what to update and whether to prune
-UPDATE   u              k = 0..u-1: write back updated neuron k, read k+1
-======== ============== =====================================================
+======== ==================== ================================================
+phase    cycles               work
+======== ==================== ================================================
+CLEAR    N/L                  zero every neuron (after reset, and on CTRL.CLEAR)
+IDLE     -                    bus access to the table and registers
+NORM     NORM_CYCLES (2)      x - offset, then the product
+SCAN     R + SCAN_LATENCY     k = 0..R-1: read word k of every bank; word k is
+                              tracked in cycle k + SCAN_LATENCY (R = ``rows``:
+                              the words per bank that can hold a neuron in use,
+                              ceil(H/L))
+DECIDE   1                    create, or choose what to update and whether to
+                              prune; read the first neuron to update
+UPDATE   u + UPDATE_LATENCY - 1  read the neurons to update, one a cycle; each is
+                              written back UPDATE_LATENCY cycles after its read
+======== ==================== ================================================
 
-A decode takes R + 3 + u cycles, u = neurons updated (0 when one is created): the scan
-stops at the high-water mark H (``docs/arm-decoder.md``, "Timing").
+A decode takes NORM_CYCLES + R + SCAN_LATENCY + 1 cycles, plus u + UPDATE_LATENCY - 1
+when u > 0 neurons are updated (u = 0 when one is created): the scan stops at the
+high-water mark H (:func:`hdl.contract.model.decode_cycles`).
 """
 
 import enum
@@ -25,7 +30,10 @@ from amaranth import *
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-__all__ = ["Phase", "ControlUnit"]
+from .contract.model import pipeline_cycles
+from .contract.params import NORM_CYCLES, SCAN_LATENCY, UPDATE_LATENCY
+
+__all__ = ["Phase", "ControlUnit", "counter_bits"]
 
 
 class Phase(enum.IntEnum):
@@ -35,6 +43,13 @@ class Phase(enum.IntEnum):
     SCAN = 3
     DECIDE = 4
     UPDATE = 5
+
+
+def counter_bits(depth, index_bits):
+    """Bits of the phase counter k: CLEAR counts to N/L - 1, SCAN to R + SCAN_LATENCY - 1,
+    UPDATE to u + UPDATE_LATENCY - 2 (R <= N/L, u <= N <= 2**index_bits)."""
+    return max((depth + SCAN_LATENCY).bit_length(),
+               ((1 << index_bits) + UPDATE_LATENCY).bit_length())
 
 
 class ControlUnit(wiring.Component):
@@ -54,7 +69,7 @@ class ControlUnit(wiring.Component):
     rows : In(range(depth + 1))
         Words per bank that SCAN reads, ceil(H/L) (held by the neuron unit).
     scan_end : Out(1)
-        The last SCAN cycle (k = R + 1): no word left to read.
+        The last SCAN cycle (k = R + SCAN_LATENCY - 1): the last word is tracked.
     create : In(1)
         In DECIDE: the decode creates a neuron and ends.
     updates : In(index_bits + 1)
@@ -74,10 +89,10 @@ class ControlUnit(wiring.Component):
         if not isinstance(depth, int) or depth < 2:
             raise TypeError(f"depth must be an integer >= 2, not {depth!r}")
         self.depth = depth
-        self.kw = max((depth + 1).bit_length(), index_bits + 1)
-        # The longest decode (R = depth): NORM, SCAN (depth + 1), DECIDE and one UPDATE cycle per
-        # neuron (at most depth * lanes < 2 ** index_bits + 1 of them).
-        self.cycle_bits = (depth + 3 + (1 << index_bits)).bit_length()
+        self.kw = counter_bits(depth, index_bits)
+        # The longest decode: R = depth and one UPDATE per neuron (at most
+        # depth * lanes <= 2 ** index_bits of them).
+        self.cycle_bits = pipeline_cycles(depth, 1 << index_bits).bit_length()
         super().__init__({
             "start": In(1),
             "clear": In(1),
@@ -96,7 +111,6 @@ class ControlUnit(wiring.Component):
         m = Module()
         D = self.depth
         phase, k = self.phase, self.k
-        n_upd = Signal.like(self.updates)
         k_inc = Signal.like(k)
         m.d.comb += k_inc.eq(k + 1)
         # Counts the cycles of a decode, this one included: 1 in NORM.
@@ -105,8 +119,11 @@ class ControlUnit(wiring.Component):
         with m.If((phase != Phase.IDLE) & (phase != Phase.CLEAR)):
             m.d.sync += count.eq(count + 1)
 
-        # k == R + 1 in SCAN, from a compare registered one cycle ahead (k = 0 in NORM).
-        m.d.sync += self.scan_end.eq(k == self.rows)
+        # k == R + SCAN_LATENCY - 1 in SCAN, from a compare registered one cycle ahead
+        # (k steps by one in SCAN, from 0; NORM's k is below SCAN_LATENCY - 2).
+        m.d.sync += self.scan_end.eq(k == self.rows + (SCAN_LATENCY - 2))
+        # UPDATE ends at k == u + UPDATE_LATENCY - 2 (set in DECIDE).
+        last = Signal.like(k)
 
         with m.Switch(phase):
             with m.Case(Phase.CLEAR):
@@ -119,7 +136,9 @@ class ControlUnit(wiring.Component):
                 with m.Elif(self.start):
                     m.d.sync += [phase.eq(Phase.NORM), k.eq(0), count.eq(1)]
             with m.Case(Phase.NORM):
-                m.d.sync += [phase.eq(Phase.SCAN), k.eq(1)]
+                m.d.sync += k.eq(k_inc)
+                with m.If(k == NORM_CYCLES - 1):
+                    m.d.sync += [phase.eq(Phase.SCAN), k.eq(0)]
             with m.Case(Phase.SCAN):
                 m.d.sync += k.eq(k_inc)
                 with m.If(self.scan_end):
@@ -129,10 +148,11 @@ class ControlUnit(wiring.Component):
                     m.d.comb += self.finish.eq(1)
                     m.d.sync += phase.eq(Phase.IDLE)
                 with m.Else():
-                    m.d.sync += [phase.eq(Phase.UPDATE), k.eq(0), n_upd.eq(self.updates)]
+                    m.d.sync += [phase.eq(Phase.UPDATE), k.eq(0),
+                                 last.eq(self.updates + (UPDATE_LATENCY - 2))]
             with m.Case(Phase.UPDATE):
                 m.d.sync += k.eq(k_inc)
-                with m.If(k_inc == n_upd):
+                with m.If(k == last):
                     m.d.comb += self.finish.eq(1)
                     m.d.sync += [phase.eq(Phase.IDLE), k.eq(0)]
         return m

@@ -13,7 +13,8 @@ from amaranth import *
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-from .contract.params import RAW_BITS, SCALE_BITS, DecoderParams
+from .contract.model import decode_cycles
+from .contract.params import MUL_LATENCY, RAW_BITS, SCALE_BITS, DecoderParams
 from .control import ControlUnit, Phase
 from .neuron_unit import NeuronUnit, shared_members
 from .normaliser import Normaliser
@@ -23,7 +24,7 @@ __all__ = ["EngineSignature", "DecodeEngine", "cycle_bits"]
 
 def cycle_bits(params):
     """Bits of the engine's cycle counter (as :class:`~.control.ControlUnit`'s)."""
-    return (params.depth + 3 + (1 << params.index_bits)).bit_length()
+    return decode_cycles(params, 1 << params.index_bits).bit_length()
 
 
 class EngineSignature(wiring.Signature):
@@ -120,13 +121,17 @@ class DecodeEngine(wiring.Component):
         for i in range(n):
             m.d.comb += [norm.raw[i].eq(port.raw[i]), norm.offset[i].eq(port.offset[i]),
                          norm.scale[i].eq(port.scale[i]), nu.s[i].eq(norm.s[i])]
-            # The shared multipliers: the normaliser's in NORM, eq. (1)'s otherwise.
+            # The shared multipliers: the normaliser's operands in NORM, eq. (1)'s
+            # otherwise; operands and product registered (MUL_LATENCY), so that a
+            # multiplier block has a register on either side.
+            assert MUL_LATENCY == 2
             a = Signal(signed(max(len(norm.mul_a[i]), len(nu.mul_a[i]))), name=f"mul{i}_a")
             b = Signal(signed(max(len(norm.mul_b[i]), len(nu.mul_b[i]))), name=f"mul{i}_b")
             prod = Signal(signed(len(a) + len(b)), name=f"mul{i}_p")
             with m.If(phase == Phase.NORM):
-                m.d.comb += [a.eq(norm.mul_a[i]), b.eq(norm.mul_b[i])]
+                m.d.sync += [a.eq(norm.mul_a[i]), b.eq(norm.mul_b[i])]
             with m.Else():
-                m.d.comb += [a.eq(nu.mul_a[i]), b.eq(nu.mul_b[i])]
-            m.d.comb += [prod.eq(a * b), norm.product[i].eq(prod), nu.product[i].eq(prod)]
+                m.d.sync += [a.eq(nu.mul_a[i]), b.eq(nu.mul_b[i])]
+            m.d.sync += prod.eq(a * b)
+            m.d.comb += [norm.product[i].eq(prod), nu.product[i].eq(prod)]
         return m

@@ -64,7 +64,7 @@ def core_members():
 class DecoderState(wiring.Component):
     """One ARM decoder's registers, memory and results, behind the internal register bus.
 
-    A request is acknowledged one cycle after it is seen (two for a table load), as
+    A request is acknowledged one cycle after it is seen (three for a table load), as
     in ``docs/arm-decoder.md``, "Timing". ``bus.rdata`` and ``bus.err`` are zero
     except in the acknowledge cycle, so that a coprocessor can OR several decoders'.
 
@@ -89,8 +89,8 @@ class DecoderState(wiring.Component):
         STATUS.BUSY: a decode or a clear asked for and not finished.
     engine : In(EngineSignature(params))
     req_start, req_clear : Out(1)
-        The decoder asks for the engine, for a decode or a clear (this cycle's request
-        or a waiting one).
+        The decoder asks for the engine, for a decode or a clear (registered: from the
+        cycle after the bus's request or START until the engine takes it).
     grant : In(1)
         The engine takes this decoder's request in this cycle (``shared`` only).
     sel : In(1)
@@ -162,28 +162,26 @@ class DecoderState(wiring.Component):
         clear = Signal()           # CTRL.CLEAR, from the bus
         want_start = Signal()
         m.d.comb += want_start.eq(start | self.start)
-        if shared:
-            # A request waits until the engine takes it (lowest decoder first).
-            pend_start = Signal()
-            pend_clear = Signal()
-            new_req = Signal()
-            m.d.comb += new_req.eq((want_start | clear) & ~self.busy)
-            m.d.comb += [self.req_start.eq(pend_start | (want_start & ~clear & ~self.busy)),
-                         self.req_clear.eq(pend_clear | (clear & ~self.busy))]
-            with m.If(self.grant):
-                m.d.sync += [pend_start.eq(0), pend_clear.eq(0)]
-            with m.Elif(new_req):
-                m.d.sync += [pend_start.eq(~clear), pend_clear.eq(clear)]
-                # A waiting decode is a decode in progress: DONE falls now.
-                with m.If(~clear):
-                    m.d.sync += done.eq(0)
-            mine = Signal()        # the engine is working for this decoder
-            m.d.comb += [mine.eq(self.sel & eng.busy),
-                         self.busy.eq(pend_start | pend_clear | mine)]
-        else:
-            m.d.comb += [self.req_start.eq(want_start), self.req_clear.eq(clear)]
-            mine = C(1, 1)
-            m.d.comb += self.busy.eq(eng.busy)
+        # A request is registered before it goes to the engine (the bus's decoding stays
+        # off the engine's control), and (shared) waits there until the engine takes it
+        # (lowest decoder first). BUSY rises with it.
+        pend_start = Signal()
+        pend_clear = Signal()
+        new_req = Signal()
+        m.d.comb += new_req.eq((want_start | clear) & ~self.busy)
+        m.d.comb += [self.req_start.eq(pend_start), self.req_clear.eq(pend_clear)]
+        # a decoder of its own has the engine at once
+        taken = self.grant if shared else pend_start | pend_clear
+        with m.If(taken):
+            m.d.sync += [pend_start.eq(0), pend_clear.eq(0)]
+        with m.Elif(new_req):
+            m.d.sync += [pend_start.eq(~clear), pend_clear.eq(clear)]
+            # A waiting decode is a decode in progress: DONE falls now.
+            with m.If(~clear):
+                m.d.sync += done.eq(0)
+        mine = Signal()            # the engine is working for this decoder
+        m.d.comb += [mine.eq((self.sel if shared else 1) & eng.busy),
+                     self.busy.eq(pend_start | pend_clear | mine)]
 
         def to_engine(port, value):
             """Hand ``value`` to the engine: as it is, or (shared) zero unless ``sel``
@@ -239,10 +237,9 @@ class DecoderState(wiring.Component):
         act_lo, act_hi = outs[0][1].data, outs[1][1].data
 
         # Memory ports: the engine's while it works for this decoder, the bus's table
-        # access otherwise.
+        # access otherwise (a table load reads TABLE_INDEX's neuron in the cycle after
+        # the request, from the register: the bus's data stays off the address).
         table_bank = table_index[:lb] if lb else C(0, 1)
-        table_rd_idx = Signal(ib)  # neuron the table access reads this cycle
-        m.d.comb += table_rd_idx.eq(table_index)
         table_wr = Signal()        # store the shadow at table_index this cycle
         # Port A: the engine's reads, the table commit; port B: the engine's writes (it
         # writes only while busy), the table load. The commit is stored in the cycle
@@ -264,7 +261,7 @@ class DecoderState(wiring.Component):
                 m.d.comb += [mem.rd_addr[l].eq(eng.rd_addr[l]), mem.wr_addr[l].eq(eng.wr_addr[l])]
             with m.Else():
                 m.d.comb += [mem.rd_addr[l].eq(commit_idx >> lb),
-                             mem.wr_addr[l].eq(table_rd_idx >> lb)]
+                             mem.wr_addr[l].eq(table_index >> lb)]
             m.d.comb += [
                 mem.wr_data[l].eq(eng.wr_data[l]), mem.wr_en[l].eq(eng.wr_en[l] & mine),
                 mem.a_wr_data[l].eq(shadow), mem.a_wr_en[l].eq(commit & (commit_bank == l)),
@@ -281,7 +278,8 @@ class DecoderState(wiring.Component):
             m.d.sync += rows.eq(table_row + 1)
 
         # -------------------------------------------------------- register bus
-        stage = Signal(2)          # 0: new request, 1: acknowledge, 2: loading the shadow
+        # 0: new request, 1: acknowledge, 2: reading the table, 3: loading the shadow
+        stage = Signal(2)
         rdata = Signal(32)
         err = Signal()
         m.d.comb += [bus.rdata.eq(rdata), bus.err.eq(err), bus.ack.eq(stage == 1)]
@@ -411,6 +409,8 @@ class DecoderState(wiring.Component):
         with m.If(stage == 1):
             m.d.sync += [stage.eq(0), rdata.eq(0), err.eq(0)]
         with m.Elif(stage == 2):
+            m.d.sync += stage.eq(3)
+        with m.Elif(stage == 3):
             m.d.sync += [shadow.eq(Array(d.as_value() for d in mem.b_rd_data)[table_bank]),
                          stage.eq(1)]
         with m.Elif(bus.valid):
@@ -423,9 +423,7 @@ class DecoderState(wiring.Component):
                         continue
                     with m.If(hit(r.name)):
                         if r.kind == "TABLE_INDEX":
-                            idx = word[:16]
-                            m.d.comb += table_rd_idx.eq(idx)
-                            m.d.sync += [table_index.eq(idx), stage.eq(2)]
+                            m.d.sync += [table_index.eq(word[:16]), stage.eq(2)]
                         elif r.kind == "TABLE_CTRL":
                             commit = word[r.field("COMMIT").lsb]
                             nxt = word[r.field("NEXT").lsb]
@@ -435,7 +433,6 @@ class DecoderState(wiring.Component):
                                 m.d.comb += new_idx.eq(Mux(table_index == p.neurons - 1, 0,
                                                            table_index + 1))
                                 m.d.sync += [table_index.eq(new_idx), stage.eq(2)]
-                                m.d.comb += table_rd_idx.eq(new_idx)
                         else:
                             sync, comb = write_effects(r)
                             m.d.sync += sync

@@ -8,7 +8,9 @@ __all__ = ["ManhattanDistance"]
 
 
 class ManhattanDistance(wiring.Component):
-    """Combinational L1 distance between two ``dims``-vectors of ``cw``-bit coordinates.
+    """L1 distance between two ``dims``-vectors of ``cw``-bit coordinates, in a pipeline
+    of two stages: ``d`` is the distance of the ``s`` and ``c`` of two cycles before
+    (the terms |S_i - C_i| registered, then their sum).
 
     Parameters
     ----------
@@ -21,7 +23,11 @@ class ManhattanDistance(wiring.Component):
     ----------
     s, c : In(unsigned(cw)) arrays
     d : Out(unsigned(cw + ceil(log2(dims))))
+        Registered.
     """
+
+    #: Cycles from ``s`` and ``c`` to their ``d``.
+    latency = 2
 
     def __init__(self, *, dims, cw):
         if not isinstance(dims, int) or dims < 1:
@@ -48,12 +54,13 @@ class ManhattanDistance(wiring.Component):
             # the +1 of each negative term is added once, as a count of the signs.
             sign = diff[cw]
             ones = Signal(cw, name=f"ones{i}")
-            m.d.comb += ones.eq(diff[:cw] ^ sign.replicate(cw))
+            neg = Signal(name=f"neg{i}")
+            m.d.sync += [ones.eq(diff[:cw] ^ sign.replicate(cw)), neg.eq(sign)]
             terms.append(ones)
-            signs.append(sign)
+            signs.append(neg)
         # A balanced adder tree keeps the LUT depth at log2(n) adders.
         while len(terms) > 1:
             terms = [terms[k] + terms[k + 1] if k + 1 < len(terms) else terms[k]
                      for k in range(0, len(terms), 2)]
-        m.d.comb += self.d.eq(terms[0] + sum(signs[1:], signs[0].as_unsigned()))
+        m.d.sync += self.d.eq(terms[0] + sum(signs[1:], signs[0].as_unsigned()))
         return m

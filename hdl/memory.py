@@ -18,7 +18,7 @@ from amaranth.lib import data, wiring
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
 
-from .contract.params import PR_BITS, DecoderParams
+from .contract.params import PR_BITS, READ_LATENCY, DecoderParams
 
 __all__ = ["NeuronLayout", "NeuronMemory", "BLOCK_RAM_FROM"]
 
@@ -54,8 +54,8 @@ class NeuronMemory(wiring.Component):
         (``AnySeq``), as ``no_rw_check`` allows, and the probe is high in the cycle
         that value is out.
     read_gate : bool
-        Add ``rd_gate``: port A's read data is zero in the cycle after one with
-        ``rd_gate`` low (the block RAM's output reset, SSR on a RAMB16), so that the
+        Add ``rd_gate``: port A's read data is zero ``READ_LATENCY`` cycles after one
+        with ``rd_gate`` low (the block RAM's output reset, SSR on a RAMB16), so that the
         read data of several memories can be ORed instead of multiplexed.
 
     Attributes
@@ -63,7 +63,9 @@ class NeuronMemory(wiring.Component):
     rd_addr : In array, one per bank
         Port A's address.
     rd_data : Out(NeuronLayout) array
-        Port A: the word at ``rd_addr`` of the previous cycle.
+        Port A: the word at ``rd_addr`` of ``READ_LATENCY`` (2) cycles before: the block
+        RAM's read, then a register that keeps the block RAM's clock-to-output (6 ns
+        on an ECP5) out of the datapath behind it.
     a_wr_data, a_wr_en : In arrays
         Port A's write (at ``rd_addr``).
     wr_addr, wr_data, wr_en : In arrays, one per bank
@@ -124,10 +126,13 @@ class NeuronMemory(wiring.Component):
                 q = Signal(NeuronLayout(p), name=f"bank{b}_a_q")
                 read = _arbitrary_if(a_hit, rd_a.data) if probe is not None else rd_a.data
                 m.d.sync += q.eq(Mux(self.rd_gate, read, 0))
-                m.d.comb += self.rd_data[b].eq(q)
             else:
                 rd_a = mem.read_port()
-                m.d.comb += self.rd_data[b].eq(_arbitrary_if(a_hit, rd_a.data))
+                q = _arbitrary_if(a_hit, rd_a.data)
+            assert READ_LATENCY == 2
+            out = Signal(NeuronLayout(p), name=f"bank{b}_a_data")
+            m.d.sync += out.eq(q)
+            m.d.comb += self.rd_data[b].eq(out)
             m.d.comb += [
                 rd_a.addr.eq(self.rd_addr[b]), wr_a.addr.eq(self.rd_addr[b]),
                 wr_a.data.eq(self.a_wr_data[b]), wr_a.en.eq(self.a_wr_en[b]),
@@ -151,8 +156,10 @@ class NeuronMemory(wiring.Component):
         a_now = self.a_wr_en[b] | (self.wr_en[b] & same)
         b_now = self.wr_en[b] | (self.a_wr_en[b] & same)
         a_hit, b_hit = Signal(name=f"bank{b}_a_hit"), Signal(name=f"bank{b}_b_hit")
-        m.d.sync += [a_hit.eq(a_now), b_hit.eq(b_now)]
-        hits.extend([a_hit, b_hit])
+        # port A's arbitrary value reaches rd_data through the read register
+        a_out = Signal(name=f"bank{b}_a_out")
+        m.d.sync += [a_hit.eq(a_now), b_hit.eq(b_now), a_out.eq(a_hit)]
+        hits.extend([a_out, b_hit])
         return (a_now if self.read_gate else a_hit), b_hit
 
 

@@ -8,12 +8,17 @@ the results and the ACTIVE list) is the decoder's state
 through the strobes below, so that one unit can serve several decoders in turn
 (:class:`~.decode_engine.DecodeEngine`).
 
-SCAN is a three-stage pipeline across the ``L`` banks (read, distance, track) over
+SCAN is a pipeline across the ``L`` banks (the read, |S - C|, the sum, the compare
+with T, the trackers: ``SCAN_LATENCY`` cycles from a word's read to its tracking) over
 the first R words of each bank, R = ceil(H/L) for the high-water mark H (every neuron
 from H on is unused, so the scan stops there); the trackers keep per-bank lists of the
 active neurons, the lowest unused index (neuron H when the scanned words have no hole),
-the nearest neuron and the pruning candidate. UPDATE walks the lists bank by bank, one
-neuron per cycle: read in one cycle, write back in the next.
+the nearest neuron and the pruning candidate. UPDATE walks the lists bank by bank,
+one neuron a cycle, and writes each back ``UPDATE_LATENCY`` cycles after the walk
+finds it (the walk's register, the read, the word's lane, S - C and the T and Pr
+differences, the product and their shifts, the rate shift and the subtractions,
+C + step): the neurons of one update are all different, so no write is ever read
+back inside the pipeline.
 """
 
 from amaranth import *
@@ -21,9 +26,10 @@ from amaranth.lib import wiring
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
 
-from .contract.params import PR_BITS, PR_ONE, SHIFT_BITS, DecoderParams
+from .contract.params import (PR_BITS, PR_ONE, READ_LATENCY, SCAN_LATENCY, SHIFT_BITS,
+                              UPDATE_LATENCY, DecoderParams)
 from .centre_update import CentreUpdate
-from .control import Phase
+from .control import Phase, counter_bits
 from .distance import ManhattanDistance
 from .memory import NeuronLayout
 from .threshold_update import ThresholdUpdate
@@ -41,6 +47,15 @@ def _first(m, bits, name):
             m.d.comb += idx.eq(i)
     m.d.comb += anyb.eq(Cat(*bits).any())
     return idx, anyb
+
+
+def delay(m, value, cycles, name):
+    """``value`` delayed by ``cycles`` registers (``value`` itself for 0)."""
+    for d in range(cycles):
+        nxt = Signal.like(value, name=f"{name}_d{d + 1}")
+        m.d.sync += nxt.eq(value)
+        value = nxt
+    return value
 
 
 def _pick(values, index):
@@ -157,7 +172,7 @@ class NeuronUnit(wiring.Component):
         if not isinstance(params, DecoderParams):
             raise TypeError(f"params must be a DecoderParams, not {params!r}")
         self.params = p = params
-        kw = max((p.depth + 1).bit_length(), p.index_bits + 1)
+        kw = counter_bits(p.depth, p.index_bits)
         ib = p.index_bits
         super().__init__({
             # from the control unit
@@ -188,33 +203,34 @@ class NeuronUnit(wiring.Component):
             """Neuron index j = addr * L + lane."""
             return addr[:ib] if lb == 0 else Cat(lane[:lb], addr)[:ib]
 
-        # S with the centre's fraction bits, registered in NORM.
+        # S with the centre's fraction bits, from the normaliser in SCAN's first cycle
+        # (the product of NORM's operands comes out then).
         s_c = [Signal(p.cw, name=f"s_c{i}") for i in range(n)]
-        with m.If(phase == Phase.NORM):
+        with m.If((phase == Phase.SCAN) & (k == 0)):
             m.d.sync += [s_c[i].eq(self.s[i] << fc) for i in range(n)]
 
         # ---------------------------------------------------------------- SCAN
-        scan_rd = Signal(aw)
-        m.d.comb += scan_rd.eq(Mux(phase == Phase.NORM, 0, k))
-        s1_en = Signal()
+        # SCAN cycle k reads word k of every bank (k < R); the word is tracked in cycle
+        # k + SCAN_LATENCY: its data comes READ_LATENCY cycles after the read, the
+        # distance two cycles later, the compare with T in the next.
         rows = self.rows
-        m.d.comb += s1_en.eq((phase == Phase.SCAN) & ~self.scan_end)
-        s2_en = Signal()
-        s2_addr = Signal(aw)
+        scan_rd = Signal(aw)
+        m.d.comb += scan_rd.eq(k)
+        s0_en = Signal()
+        m.d.comb += s0_en.eq((phase == Phase.SCAN) & (k < rows))
+        s2_en = delay(m, s0_en, SCAN_LATENCY, "scan_en")
+        s2_addr = delay(m, scan_rd, SCAN_LATENCY, "scan_addr")
         s2_act = [Signal(name=f"s2_act{l}") for l in range(L)]
         s2_vld = [Signal(name=f"s2_vld{l}") for l in range(L)]
         s2_d = [Signal(p.tw, name=f"s2_d{l}") for l in range(L)]
         s2_pr = [Signal(PR_BITS, name=f"s2_pr{l}") for l in range(L)]
-        # s2_addr = k - 1 of the previous cycle: in SCAN, k steps by one each cycle (from
-        # 0 in NORM), so it is k delayed by two cycles.
-        k_prev = Signal(aw)
-        m.d.sync += [s2_en.eq(s1_en), k_prev.eq(k), s2_addr.eq(k_prev)]
         for l in range(L):
             dist = ManhattanDistance(dims=n, cw=p.cw)
             m.submodules[f"distance{l}"] = dist
-            word = self.rd_data[l]
             m.d.comb += [dist.s[i].eq(s_c[i]) for i in range(n)]
-            m.d.comb += [dist.c[i].eq(word.c[i]) for i in range(n)]
+            m.d.comb += [dist.c[i].eq(self.rd_data[l].c[i]) for i in range(n)]
+            # the word beside its distance
+            word = delay(m, self.rd_data[l], dist.latency, f"scan_word{l}")
             m.d.sync += [
                 s2_vld[l].eq(word.valid),
                 s2_act[l].eq(word.valid & (dist.d < word.t)),
@@ -222,12 +238,15 @@ class NeuronUnit(wiring.Component):
                 s2_pr[l].eq(word.pr),
             ]
 
-        # Trackers, reset in NORM, updated by stage 2.
+        # Trackers, reset in NORM, updated by the last stage.
         cnt = [Signal(range(D + 1), name=f"cnt{l}") for l in range(L)]
         lists = []
-        # One address per list (SCAN writes, DECIDE and UPDATE read), so that each
-        # maps to single-port LUT RAM.
+        # One address per list, a register (SCAN writes at the count, DECIDE and UPDATE
+        # read at the walk's position in that list), so that each maps to single-port
+        # LUT RAM with nothing in front of its address.
+        lpos = [Signal(range(D + 1), name=f"list{l}_pos") for l in range(L)]
         list_addr = [Signal(range(D), name=f"list{l}_addr") for l in range(L)]
+        m.d.comb += [list_addr[l].eq(lpos[l]) for l in range(L)]
         for l in range(L):
             lst = Memory(shape=unsigned(aw), depth=D, init=[])
             m.submodules[f"list{l}"] = lst
@@ -253,14 +272,14 @@ class NeuronUnit(wiring.Component):
         popcount = sum(s2_vld[1:], s2_vld[0].as_unsigned())
 
         with m.If(phase == Phase.NORM):
-            m.d.sync += [c.eq(0) for c in cnt]
+            m.d.sync += [c.eq(0) for c in cnt] + [q.eq(0) for q in lpos]
             m.d.sync += [used.eq(0), near_found.eq(0), cand_found.eq(0), hole.eq(0),
                          free_found.eq(rows != D), free_idx.eq(rows << lb)]
         with m.Elif((phase == Phase.SCAN) & s2_en):
             for l in range(L):
                 wp = lists[l][0]
                 m.d.comb += [wp.data.eq(s2_addr), wp.en.eq(s2_act[l])]
-                m.d.sync += cnt[l].eq(cnt[l] + s2_act[l])
+                m.d.sync += [cnt[l].eq(cnt[l] + s2_act[l]), lpos[l].eq(lpos[l] + s2_act[l])]
             m.d.sync += used.eq(used + popcount)
             with m.If(any_free & ~hole):
                 m.d.sync += [hole.eq(1), free_found.eq(1), free_idx.eq(index(s2_addr, free_lane))]
@@ -276,19 +295,34 @@ class NeuronUnit(wiring.Component):
         m.d.comb += total.eq(sum(cnt[1:], cnt[0]))
         create = Signal()
         absorb = Signal()
+        updates = self.updates
         m.d.comb += [
             create.eq((total == 0) & free_found),
             absorb.eq((total == 0) & ~free_found),
             self.create.eq(create),
-            self.updates.eq(Mux(absorb, 1, total)),
+            updates.eq(Mux(absorb, 1, total)),
         ]
+        # used >= PRUNE_AT, registered with each change of used (in NORM and with each
+        # tracked word), so that in DECIDE the compare is not in front of the LFSR
+        used_next = Signal.like(used)
+        m.d.comb += used_next.eq(Mux(phase == Phase.NORM, 0,
+                                     Mux((phase == Phase.SCAN) & s2_en, used + popcount, used)))
+        crowded = Signal()
+        m.d.sync += crowded.eq(used_next >= self.prune_at)
         prune_step = Signal()
-        m.d.comb += prune_step.eq((phase == Phase.DECIDE) & (total >= 2) & (used >= self.prune_at))
+        m.d.comb += prune_step.eq((phase == Phase.DECIDE) & (total >= 2) & crowded)
         m.d.comb += [self.prune_step.eq(prune_step), self.cand_pr.eq(cand_pr)]
         prune = Signal()        # prune cand_idx in this decode's UPDATE
         pr_decay = Signal()     # several active: step 5's Pr decay applies
-        # Eq. (3) in DECIDE uses the threshold-update unit of eq. (2), idle until UPDATE.
-        m.d.comb += self.t_ini_we.eq((phase == Phase.DECIDE) & ~create)
+        # Eq. (3): the decay of eq. (2) on T_ini, which holds through the decode, so
+        # that its pipeline has T_ini' ready long before DECIDE stores it.
+        m.submodules.initial_threshold = tu_ini = ThresholdUpdate(tw=p.tw)
+        m.d.comb += [
+            tu_ini.t.eq(self.t_ini), tu_ini.t_min.eq(self.t_min),
+            tu_ini.gamma_shift.eq(self.gamma_shift), tu_ini.pr_hold.eq(1),
+            self.t_ini_new.eq(tu_ini.t_new),
+            self.t_ini_we.eq((phase == Phase.DECIDE) & ~create),
+        ]
 
         # The active list of this decode (the decoder stores it).
         out_count = self.out_count
@@ -312,28 +346,28 @@ class NeuronUnit(wiring.Component):
                      self.rows_new.eq(rows + 1)]
 
         # ---------------------------------------------------------------- UPDATE walk
-        # The item being read: (lane, position in that lane's list); item 0 is set up
-        # in DECIDE, item i+1 in UPDATE cycle i.
+        # The walk: the item (a lane, and in it the list's position lpos) to read in
+        # the next cycle; item 0 is found in DECIDE, item i+1 in UPDATE cycle i. The
+        # positions start at 0 (the scan's last cycle sets them back) and step past
+        # each item walked.
+        with m.If((phase == Phase.SCAN) & self.scan_end):
+            m.d.sync += [q.eq(0) for q in lpos]
         cur_lane = Signal(range(max(2, L)))
-        cur_pos = Signal(range(D + 1))
         nonempty = [c != 0 for c in cnt]
         first_lane, _ = _first(m, nonempty, "first")
         later = [Signal(name=f"later{l}") for l in range(L)]
         for l in range(L):
             m.d.comb += later[l].eq(nonempty[l] & (cur_lane < l) if l else 0)
         next_lane, _ = _first(m, later, "next")
-        cnt_cur = Signal(range(D + 1))
-        m.d.comb += cnt_cur.eq(_pick(cnt, cur_lane))
+        more = Signal()             # the current lane has items left
+        m.d.comb += more.eq(_pick([lpos[l] < cnt[l] for l in range(L)], cur_lane))
         item_lane = Signal.like(cur_lane)
-        item_pos = Signal.like(cur_pos)
         with m.If(phase == Phase.DECIDE):
-            m.d.comb += [item_lane.eq(first_lane), item_pos.eq(0)]
-        with m.Elif(cur_pos + 1 < cnt_cur):
-            m.d.comb += [item_lane.eq(cur_lane), item_pos.eq(cur_pos + 1)]
+            m.d.comb += item_lane.eq(first_lane)
+        with m.Elif(more):
+            m.d.comb += item_lane.eq(cur_lane)
         with m.Else():
-            m.d.comb += [item_lane.eq(next_lane), item_pos.eq(0)]
-        for l in range(L):
-            m.d.comb += list_addr[l].eq(Mux(phase == Phase.SCAN, cnt[l], item_pos))
+            m.d.comb += item_lane.eq(next_lane)
         item_addr = Signal(aw)
         with m.If((phase == Phase.DECIDE) & absorb):
             near_lane_bits = near_idx[:lb] if lb else C(0, 1)
@@ -341,72 +375,84 @@ class NeuronUnit(wiring.Component):
             m.d.comb += item_lane.eq(near_lane_bits)
         with m.Else():
             m.d.comb += item_addr.eq(_pick([lst[1].data for lst in lists], item_lane))
-        with m.If((phase == Phase.DECIDE) | (phase == Phase.UPDATE)):
-            m.d.sync += [cur_lane.eq(item_lane), cur_pos.eq(item_pos)]
+        # The item is one to update: item 0 unless a neuron is created, item k + 1 in
+        # UPDATE cycle k while k + 1 < u.
+        item_valid = Signal()
+        m.d.comb += item_valid.eq(Mux(phase == Phase.DECIDE, ~create,
+                                      (phase == Phase.UPDATE) & (k + 1 < updates)))
+        with m.If(item_valid):
+            m.d.sync += cur_lane.eq(item_lane)
+            for l in range(L):
+                with m.If(item_lane == l):
+                    m.d.sync += lpos[l].eq(lpos[l] + 1)
 
-        u_lane = Signal.like(cur_lane)
-        u_addr = Signal(aw)
-        m.d.sync += [u_lane.eq(item_lane), u_addr.eq(item_addr)]
-        u_idx = Signal(ib)
-        m.d.comb += u_idx.eq(index(u_addr, u_lane))
-
-        # The stored word, zero outside UPDATE (the only phase that reads it): in SCAN
-        # port A reads a new word every cycle, and the update datapath and the write
-        # word would follow it for nothing (an event-driven simulator pays for each).
+        # The update pipeline (UPDATE_LATENCY cycles from an item's walk to its write):
+        # the item registered (the list's LUT RAM and the walk's compare stay off the
+        # block RAM's address), read in the next cycle; the word of its lane,
+        # READ_LATENCY cycles after the read, registered and zero unless an item to
+        # update (an event-driven simulator pays for every change).
+        rd_valid = delay(m, item_valid, 1, "item_valid")
+        rd_lane = delay(m, item_lane, 1, "item_lane")
+        rd_item = delay(m, item_addr, 1, "item_addr")
+        # The item is the pruned neuron (prune and pruned_idx hold from DECIDE on).
+        is_pruned = Signal()
+        m.d.sync += is_pruned.eq(prune & (index(rd_item, rd_lane) == cand_idx))
+        x_valid = delay(m, rd_valid, READ_LATENCY, "read_valid")
+        x_lane = delay(m, rd_lane, READ_LATENCY, "read_lane")
         old = Signal(NeuronLayout(p))
-        with m.If(phase == Phase.UPDATE):
-            m.d.comb += old.eq(_pick([d.as_value() for d in self.rd_data], u_lane))
+        m.d.sync += old.eq(Mux(x_valid, _pick([d.as_value() for d in self.rd_data], x_lane), 0))
         m.submodules.centre_update = cu = CentreUpdate(dims=n, cw=p.cw, tw=p.tw)
         m.submodules.threshold_update = tu = ThresholdUpdate(tw=p.tw)
+        assert cu.latency == tu.latency
         m.d.comb += [cu.s[i].eq(s_c[i]) for i in range(n)]
         m.d.comb += [cu.c[i].eq(old.c[i]) for i in range(n)]
         m.d.comb += [cu.t.eq(old.t), cu.alpha_shift.eq(self.alpha_shift)]
         m.d.comb += [self.mul_a[i].eq(cu.mul_a[i]) for i in range(n)]
         m.d.comb += [self.mul_b[i].eq(cu.mul_b[i]) for i in range(n)]
         m.d.comb += [cu.product[i].eq(self.product[i]) for i in range(n)]
-
-        # The neuron written this cycle is the pruned one: registered with u_addr (from
-        # the item read in the previous cycle), so that the compare is not in front of
-        # the datapath. In DECIDE, prune and pruned_idx are being decided (cand_idx is
-        # what pruned_idx becomes); in UPDATE they hold.
-        is_pruned = Signal()
-        prune_now = Signal()
-        m.d.comb += prune_now.eq(Mux(phase == Phase.DECIDE, prune_step & self.prune, prune))
-        m.d.sync += is_pruned.eq(prune_now & (index(item_addr, item_lane) == cand_idx))
-
-        # The word that port B writes comes out of the update datapath in every phase:
-        # CLEAR and a pruned neuron (zero) write zeros; DECIDE (load) the created
-        # neuron (C = S, T = T_ini, Pr = 1); UPDATE eqs. (1), (2) and step 5.
-        load = Signal()
-        zero = Signal()
         m.d.comb += [
-            load.eq(phase == Phase.DECIDE),
-            zero.eq((phase == Phase.CLEAR) | ((phase == Phase.UPDATE) & is_pruned)),
-            cu.load.eq(load), cu.zero.eq(zero),
-            # In DECIDE, T_ini: eq. (3) (t_ini_new), or kept for a created neuron.
-            tu.t.eq(Mux(zero, 0, Mux(load, self.t_ini, old.t))),
-            tu.t_hold.eq((load & create) | zero),
-            self.t_ini_new.eq(tu.t_new),
-            tu.t_min.eq(self.t_min), tu.gamma_shift.eq(self.gamma_shift),
-            tu.pr.eq(Mux(load, PR_ONE, Mux(zero, 0, old.pr))),
-            tu.pr_hold.eq(load | zero | ~pr_decay),
-            tu.pr_min.eq(self.pr_min), tu.eta_shift.eq(self.eta_shift),
+            tu.t.eq(old.t), tu.t_min.eq(self.t_min), tu.gamma_shift.eq(self.gamma_shift),
+            tu.pr.eq(old.pr), tu.pr_min.eq(self.pr_min), tu.eta_shift.eq(self.eta_shift),
+            tu.pr_hold.eq(~pr_decay),
         ]
+        # The word written back: eqs. (1), (2) and step 5, or zero for the pruned neuron.
         new = Signal(NeuronLayout(p))
         m.d.comb += [new.c[i].eq(cu.c_new[i]) for i in range(n)]
-        m.d.comb += [new.t.eq(tu.t_new), new.pr.eq(tu.pr_new), new.valid.eq(~zero)]
-        with m.If(phase == Phase.UPDATE):
-            with m.If(is_pruned):
+        m.d.comb += [new.t.eq(tu.t_new), new.pr.eq(tu.pr_new), new.valid.eq(1)]
+        upd_lat = UPDATE_LATENCY - 1     # to the written word's register
+        assert upd_lat == 1 + READ_LATENCY + 1 + cu.latency
+        w_pruned = delay(m, is_pruned, upd_lat - 2, "is_pruned")
+        wr_word = Signal(NeuronLayout(p))
+        m.d.sync += wr_word.eq(Mux(w_pruned, 0, new))
+        u_valid = delay(m, x_valid, UPDATE_LATENCY - READ_LATENCY - 1, "upd_valid")
+        u_lane = delay(m, x_lane, UPDATE_LATENCY - READ_LATENCY - 1, "upd_lane")
+        u_addr = delay(m, rd_item, UPDATE_LATENCY - 1, "upd_addr")
+        u_pruned = delay(m, w_pruned, 1, "wr_pruned")
+        u_idx = Signal(ib)
+        m.d.comb += u_idx.eq(index(u_addr, u_lane))
+        with m.If((phase == Phase.UPDATE) & u_valid):
+            with m.If(u_pruned):
                 m.d.comb += self.set_pruned.eq(1)
             with m.Else():
                 m.d.comb += [append.eq(1), append_idx.eq(u_idx)]
 
+        # The word that port B writes: zero in CLEAR, the created neuron in DECIDE
+        # (C = S, T = T_ini, Pr = 1), the update pipeline's word in UPDATE.
+        created = Signal(NeuronLayout(p))
+        m.d.comb += [created.c[i].eq(s_c[i]) for i in range(n)]
+        m.d.comb += [created.t.eq(self.t_ini), created.pr.eq(PR_ONE), created.valid.eq(1)]
+        write_word = Signal(NeuronLayout(p))
+        with m.Switch(phase):
+            with m.Case(Phase.DECIDE):
+                m.d.comb += write_word.eq(created)
+            with m.Case(Phase.UPDATE):
+                m.d.comb += write_word.eq(wr_word)
+
         # ---------------------------------------------------------------- memory ports
         free_lane_bits = free_idx[:lb] if lb else C(0, 1)
         for l in range(L):
-            in_update_read = ((phase == Phase.DECIDE) | (phase == Phase.UPDATE)) & (item_lane == l)
-            m.d.comb += self.rd_addr[l].eq(Mux(in_update_read, item_addr, scan_rd))
-            m.d.comb += self.wr_data[l].eq(new)
+            m.d.comb += self.rd_addr[l].eq(Mux(rd_valid & (rd_lane == l), rd_item, scan_rd))
+            m.d.comb += self.wr_data[l].eq(write_word)
             with m.Switch(phase):
                 with m.Case(Phase.CLEAR):
                     m.d.comb += [self.wr_addr[l].eq(k), self.wr_en[l].eq(1)]
@@ -414,5 +460,6 @@ class NeuronUnit(wiring.Component):
                     m.d.comb += [self.wr_addr[l].eq(free_idx >> lb),
                                  self.wr_en[l].eq(create & (free_lane_bits == l))]
                 with m.Case(Phase.UPDATE):
-                    m.d.comb += [self.wr_addr[l].eq(u_addr), self.wr_en[l].eq(u_lane == l)]
+                    m.d.comb += [self.wr_addr[l].eq(u_addr),
+                                 self.wr_en[l].eq(u_valid & (u_lane == l))]
         return m

@@ -152,11 +152,15 @@ def nextpnr_report(top, freq_mhz, seed, cells, report):
 
 
 def critical_path(report):
-    """nextpnr's worst path of the clock: where it starts and ends, its delay, and its
+    """nextpnr's worst path of the clock, register to register (the one its Fmax is
+    of): where it starts and ends, its delay, and its
     steps as ``{"cell", "ports", "type", "logic_ns", "routing_ns"}`` (the cell's name as
     yosys left it, cut to 80 characters; ``ports``: the cell's input and output pin on
     the path, ``DOB3``, ``A1->F`` and so on, which say what the cell is doing)."""
-    paths = report.get("critical_paths") or []
+    # register to register, the path Fmax is of (the ports' paths, "<async>" at one
+    # end, are the I/O timing of pins the flow leaves unplaced)
+    paths = [p for p in report.get("critical_paths") or []
+             if "<async>" not in (p.get("from"), p.get("to"))]
     if not paths:
         raise MbaError("nextpnr reported no critical path (no clocked logic?)")
     worst = max(paths, key=lambda p: sum(s["delay"] for s in p["path"]))
@@ -185,7 +189,7 @@ def logic_levels(path):
 
 def decode_figures(params, fmax_mhz, *, updated=1):
     """The decode time of a full table (H = N) at ``fmax_mhz``: cycles (the documented
-    ceil(N/L) + 3 + u), nanoseconds and decodes per second."""
+    ``decode_cycles``), nanoseconds and decodes per second."""
     from .contract.model import decode_cycles
     cycles = decode_cycles(params, updated)
     ns = cycles * 1e3 / fmax_mhz

@@ -24,6 +24,7 @@ from amaranth.lib import wiring
 
 from .bus import SLVERR, AxiLiteSlave
 from .contract.errors import MbaError
+from .contract.model import decode_cycles
 
 __all__ = ["AxiLiteSlaveProperties", "DecoderProperties", "BusyWriteProperties",
            "ResetProperties", "CollisionProperties", "CoprocessorCollisionProperties",
@@ -312,8 +313,9 @@ class DecoderProperties(wiring.Component):
 
     Asserted, on what the bus reads back:
 
-    - a decode or a clear ends: BUSY never lasts more than ceil(N/L) + 3 + N cycles
-      (the decode's ceil(H/L) + 3 + u with H, u <= N; CLEAR takes N/L);
+    - a decode or a clear ends: BUSY never lasts longer than a decode of a full table
+      that updates all N neurons (``decode_cycles(params, N)``: H, u <= N; CLEAR takes
+      N/L);
     - a write request that arrives while BUSY gets ``err``;
     - STATUS.USED <= N, RESULT.COUNT <= N, and every index that EVENTS and ACTIVE report
       is below N or 0xFFFF (none).
@@ -339,7 +341,7 @@ class DecoderProperties(wiring.Component):
         rst = ResetSignal()
         m.d.comb += Assume(rst == Initial())
         # A decode or a clear ends.
-        bound = -(-p.neurons // p.lanes) + 3 + p.neurons
+        bound = decode_cycles(p, p.neurons)
         busy_for = Signal(range(bound + 2))
         m.d.sync += busy_for.eq(Mux(dut.busy, busy_for + 1, 0))
         m.d.comb += Assert(busy_for <= bound)

@@ -34,29 +34,34 @@ def shift_right(m, value, shift, name):
 
 
 def decay(m, x, floor_value, shift, name):
-    """Add to ``m`` the decay of unsigned ``x`` toward ``floor_value``; return x'.
+    """Add to ``m`` the decay of unsigned ``x`` toward ``floor_value`` in a pipeline of
+    three stages (difference, shift, subtraction, each registered); return x' of the
+    inputs of three cycles before.
 
     x' = x - floor((x - floor_value) / 2**shift) lies between x and floor_value, so
     it is computed modulo 2**w (w the wider of the two inputs).
     """
     w = max(len(x), len(floor_value))
     diff = Signal(signed(w + 1), name=f"{name}_diff")
+    x1, x2 = Signal(w, name=f"{name}_x1"), Signal(w, name=f"{name}_x2")
+    shift1 = Signal.like(shift, name=f"{name}_shift1")
+    part = Signal(w, name=f"{name}_part")
     out = Signal(unsigned(w), name=f"{name}_new")
-    m.d.comb += [
-        diff.eq(x - floor_value),
-        out.eq(x - shift_right(m, diff, shift, name)[:w]),
+    m.d.sync += [
+        diff.eq(x - floor_value), x1.eq(x), shift1.eq(shift),
+        part.eq(shift_right(m, diff, shift1, name)[:w]), x2.eq(x1),
+        out.eq(x2 - part),
     ]
     return out
 
 
 class ThresholdUpdate(wiring.Component):
-    """Combinational eq. (2) and the Pr decay of step 5 for one neuron (and eq. (3),
-    when the neuron unit presents T_ini as ``t``).
+    """Eq. (2) and the Pr decay of step 5 for one neuron (and eq. (3), when the neuron
+    unit presents T_ini as ``t``), in a pipeline of three stages: ``t_new`` and
+    ``pr_new`` are those of the inputs of three cycles before.
 
-    A *hold* input makes its output equal its input: the decay's floor is then the
-    input itself, so that x - floor((x - x) / 2**k) = x. The neuron unit uses this
-    (and zero or constant inputs) to produce the created and the zeroed memory words
-    through the same datapath, with no multiplexer after it.
+    A *hold* input makes the output equal the input: the decay's floor is then the
+    input itself, so that x - floor((x - x) / 2**k) = x.
 
     Parameters
     ----------
@@ -67,15 +72,18 @@ class ThresholdUpdate(wiring.Component):
     ----------
     t, t_min : In(unsigned(tw))
     gamma_shift : In(SHIFT_BITS)
-    t_hold : In(1)
-        ``t_new`` = ``t``.
     pr, pr_min : In(unsigned(16))
     eta_shift : In(SHIFT_BITS)
     pr_hold : In(1)
         ``pr_new`` = ``pr`` (step 5 does not apply: fewer than two neurons active).
     t_new : Out(unsigned(tw))
+        Registered.
     pr_new : Out(unsigned(16))
+        Registered.
     """
+
+    #: Cycles from the inputs to their ``t_new`` and ``pr_new``.
+    latency = 3
 
     def __init__(self, *, tw):
         if not isinstance(tw, int) or tw < 1:
@@ -85,7 +93,6 @@ class ThresholdUpdate(wiring.Component):
             "t": In(unsigned(tw)),
             "t_min": In(unsigned(tw)),
             "gamma_shift": In(SHIFT_BITS),
-            "t_hold": In(1),
             "pr": In(unsigned(PR_BITS)),
             "pr_min": In(unsigned(PR_BITS)),
             "eta_shift": In(SHIFT_BITS),
@@ -96,13 +103,9 @@ class ThresholdUpdate(wiring.Component):
 
     def elaborate(self, platform):
         m = Module()
-        t_floor = Signal.like(self.t_min)
         pr_floor = Signal.like(self.pr_min)
-        m.d.comb += [
-            t_floor.eq(Mux(self.t_hold, self.t, self.t_min)),
-            pr_floor.eq(Mux(self.pr_hold, self.pr, self.pr_min)),
-        ]
-        t_new = decay(m, self.t, t_floor, self.gamma_shift, "t")
+        m.d.comb += pr_floor.eq(Mux(self.pr_hold, self.pr, self.pr_min))
+        t_new = decay(m, self.t, self.t_min, self.gamma_shift, "t")
         pr_new = decay(m, self.pr, pr_floor, self.eta_shift, "pr")
         m.d.comb += [self.t_new.eq(t_new), self.pr_new.eq(pr_new)]
         return m

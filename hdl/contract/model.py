@@ -19,11 +19,12 @@ import functools
 import numpy as np
 
 from .lfsr import lfsr_next, lfsr_seed
-from .params import INDEX_NONE, NORM_FRAC, PR_ONE, RAW_BITS, DecoderParams, LearningParams
+from .params import (INDEX_NONE, NORM_CYCLES, NORM_FRAC, PR_ONE, RAW_BITS, SCAN_LATENCY,
+                     UPDATE_LATENCY, DecoderParams, LearningParams)
 from .regmap import ID_VALUE, DecodeResult, register_map
 
 __all__ = ["ArmDecoderModel", "DecodeResult", "OKAY", "SLVERR", "decode_cycles",
-           "clear_cycles", "normalise"]
+           "clear_cycles", "normalise", "pipeline_cycles"]
 
 OKAY = 0
 SLVERR = 2
@@ -35,7 +36,7 @@ def scan_rows(params, high):
 
 
 def decode_cycles(params, updated, high=None):
-    """Cycles of one decode: R + 3, plus one per neuron that eq. (1) updates.
+    """Cycles of one decode (``docs/arm-decoder.md``, "Timing").
 
     ``updated`` is the number of active neurons before pruning (1 when the memory
     was full and the nearest neuron took S, 0 when a neuron was created); ``high`` is
@@ -43,7 +44,15 @@ def decode_cycles(params, updated, high=None):
     R = ceil(H/L) the words per bank that the scan reads.
     """
     rows = params.depth if high is None else scan_rows(params, high)
-    return rows + 3 + updated
+    return pipeline_cycles(rows, updated)
+
+
+def pipeline_cycles(rows, updated):
+    """NORM, SCAN of ``rows`` words per bank, DECIDE and, unless a neuron was created
+    (``updated`` 0), UPDATE of ``updated`` neurons:
+    NORM_CYCLES + R + SCAN_LATENCY + 1 (+ u + UPDATE_LATENCY - 1 when u > 0)."""
+    cycles = NORM_CYCLES + rows + SCAN_LATENCY + 1
+    return cycles + (updated + UPDATE_LATENCY - 1 if updated else 0)
 
 
 def clear_cycles(params):

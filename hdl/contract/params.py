@@ -16,7 +16,8 @@ from .errors import MbaError
 
 __all__ = ["DecoderParams", "LearningParams", "PR_BITS", "PR_ONE", "RAW_BITS",
            "NORM_FRAC", "SCALE_BITS", "SHIFT_BITS", "MAX_SHIFT", "INDEX_NONE", "MAX_NEURONS",
-           "MAX_DIMS"]
+           "MAX_DIMS",
+           "NORM_CYCLES", "READ_LATENCY", "SCAN_LATENCY", "UPDATE_LATENCY", "MUL_LATENCY"]
 
 #: Width of the deactivation parameter Pr (unsigned fraction, value Pr / 2**16).
 PR_BITS = 16
@@ -38,6 +39,23 @@ MAX_SHIFT = (1 << SHIFT_BITS) - 1
 INDEX_NONE = 0xFFFF
 MAX_NEURONS = 1024
 MAX_DIMS = 8
+
+# The decode pipeline (docs/arm-decoder.md, "Timing"): every stage holds at most about
+# two carry chains, so that the decoder closes timing near 100 MHz (docs/fpga.md, 9).
+#: Cycles of NORM: x - offset, then the product (the clamp is SCAN's first cycle).
+NORM_CYCLES = 2
+#: Cycles from a table read's address to its data: the block RAM, then a register
+#: that keeps the block RAM's clock-to-output off the datapath.
+READ_LATENCY = 2
+#: Cycles of a multiplier: registered operands, then a registered product.
+MUL_LATENCY = 2
+#: A word read in SCAN cycle k is tracked in cycle k + SCAN_LATENCY: the read, |S - C|,
+#: the sum, the compare with T (SCAN lasts R + SCAN_LATENCY cycles).
+SCAN_LATENCY = READ_LATENCY + 3
+#: A neuron that UPDATE's walk of the active lists finds in cycle t is written back in
+#: cycle t + UPDATE_LATENCY: the walk's register, the read, the word's lane, S - C, the
+#: product, the rate shift, C + step (UPDATE lasts u + UPDATE_LATENCY - 1 cycles).
+UPDATE_LATENCY = READ_LATENCY + 6
 
 
 def _check_int(name, value, low, high, extra=""):

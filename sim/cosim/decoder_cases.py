@@ -56,7 +56,7 @@ def first_input(ls):
     x = [top(p) // 3] * p.dims
     r, cycles = ls.decode(x)
     assert r.created == 0 and r.active == (0,) and r.pruned is None and not r.full
-    assert cycles == 3 == decode_cycles(p, 0, 0)           # H = 0: nothing to scan
+    assert cycles == 8 == decode_cycles(p, 0, 0)           # H = 0: nothing to scan
     t_ini = LearningParams().registers(p)["T_INI"]
     assert ls.table()[0] == Neuron(True, t_ini, PR_ONE, [x[0] << p.centre_frac] * p.dims)
 
@@ -69,7 +69,7 @@ def inside_one_region(ls):
     b = [a[0] + 1] + a[1:]
     r, cycles = ls.decode(b)
     assert r.active == (0,) and r.created is None
-    assert cycles == decode_cycles(p, 1, 1) == 1 + 3 + 1     # H = 1: one word per bank
+    assert cycles == decode_cycles(p, 1, 1) == 1 + 8 + 1 + 7  # H = 1: one word per bank
     regs = LearningParams().registers(p)
     t = regs["T_INI"]
     c0 = a[0] << fc
@@ -155,9 +155,9 @@ def high_water_mark(ls):
     far = [0] * p.dims
     near = [top(p)] * p.dims
     r, cycles = ls.decode(far)
-    assert r.created == 0 and cycles == 3
+    assert r.created == 0 and cycles == 8
     r, cycles = ls.decode(near)
-    assert r.created == 1 and cycles == rows(1) + 3
+    assert r.created == 1 and cycles == rows(1) + 8
     table = empty_table(p)
     j = min(p.neurons - 1, 2 * L + 1)
     mid = (top(p) // 2) << p.centre_frac
@@ -166,12 +166,12 @@ def high_water_mark(ls):
     ls.clear()
     ls.write_table(table)
     r, cycles = ls.decode(far)                                 # neuron 0 is the lowest hole
-    assert r.created == 0 and cycles == rows(j + 1) + 3
+    assert r.created == 0 and cycles == rows(j + 1) + 8
     r, cycles = ls.decode(far)
-    assert r.active == (0,) and cycles == rows(j + 1) + 3 + 1
+    assert r.active == (0,) and cycles == rows(j + 1) + 8 + 1 + 7
     ls.clear()
     r, cycles = ls.decode(far)
-    assert r.created == 0 and cycles == 3
+    assert r.created == 0 and cycles == 8
 
 
 def clear_empties_the_table(ls):

@@ -100,7 +100,7 @@ def test_synth_on_the_ulx3s_places_and_routes_with_the_xc2v_reports_fields(tmp_p
     assert cp["steps"][0]["type"] == "clk-to-q" and cp["steps"][-1]["type"] == "setup"
     assert 0 < rep["logic_levels"] < sum(s["type"] == "logic" for s in cp["steps"]) + 1
     (dec,) = rep["decode"]
-    assert dec["cycles"] == 16 + 3 + 1
+    assert dec["cycles"] == 2 + 16 + 5 + 1 + 1 + 7      # NORM, SCAN, DECIDE, UPDATE
     assert dec["ns"] == pytest.approx(dec["cycles"] * 1e3 / rep["fmax_mhz"], abs=0.1)
 
 

@@ -1,5 +1,5 @@
 """Formal properties of the RTL (``hdl/properties.py``), checked by SymbiYosys with z3
-(boolector for the collision harness):
+(boolector for the decoder and collision harnesses, where z3 takes minutes):
 proven by k-induction, and every cover reached (so that the proof is not vacuous)."""
 
 import pytest
@@ -21,21 +21,27 @@ def test_axi_lite_slave(mode, tmp_path):
     assert "DONE (PASS" in summary
 
 
-#: A decoder small enough for the solver: a decode takes at most 4 + 3 + 4 cycles.
+#: A decoder small enough for the solver: a decode takes at most
+#: decode_cycles(SMALL, 4) = 2 + 4 + 5 + 1 + 4 + 7 = 23 cycles.
 SMALL = DecoderParams(neurons=4, dims=1, width=4, lanes=1, centre_frac=0)
 
 
 def test_decoder_bounded(tmp_path):
-    """20 cycles from reset: the clear after reset and a whole decode of SMALL."""
-    summary = check(DecoderProperties(SMALL), "bmc", depth=20, workdir=tmp_path)
+    """44 cycles from reset (~40 s with boolector; z3 takes 6 minutes at 32): the clear
+    after reset, a decode that creates and one that updates, the third decode's
+    prune (the covers below)."""
+    summary = check(DecoderProperties(SMALL), "bmc", depth=44, workdir=tmp_path,
+                    solver="boolector")
     print(summary)
     assert "DONE (PASS" in summary
 
 
 def test_decoder_covers(tmp_path):
-    summary = check(DecoderProperties(SMALL), "cover", depth=18, workdir=tmp_path)
+    """Create (step 16), update (29), two active neurons (38) and a prune (41)."""
+    summary = check(DecoderProperties(SMALL, deep_covers=True), "cover", depth=42,
+                    workdir=tmp_path, solver="boolector")
     print(summary)
-    assert "DONE (PASS" in summary
+    assert "DONE (PASS" in summary and summary.count("reached cover statement") == 4
 
 
 @pytest.mark.parametrize("mode,depth", [("bmc", 6), ("cover", 12)])
@@ -49,35 +55,37 @@ def test_a_write_refused_while_busy_changes_nothing(mode, depth, tmp_path):
     assert "DONE (PASS" in summary
 
 
-@pytest.mark.parametrize("mode,depth", [("bmc", 14), ("cover", 14)])
+@pytest.mark.parametrize("mode,depth", [("bmc", 24), ("cover", 18)])
 def test_a_reset_from_any_state_leaves_the_reset_values(mode, depth, tmp_path):
     """Reset free (the first cycle, then at will): after it, until the first write or
-    start, every register reads the golden model's reset value. Depth 14 (~25 s with z3;
-    16 takes ~55 s, 20 by hand ~160 s): resets during the clear after reset and in the
+    start, every register reads the golden model's reset value. Depth 24 (~12 s with
+    boolector; z3 took ~25 s for 14): resets during the clear after reset and in the
     middle of a decode, then reads; the covers show a reset while a decode ran (step 9)
-    and after one had ended (step 12)."""
-    summary = check(ResetProperties(SMALL), mode, depth=depth, workdir=tmp_path)
+    and after one had ended (step 14)."""
+    summary = check(ResetProperties(SMALL), mode, depth=depth, workdir=tmp_path,
+                    solver="boolector")
     print(summary)
     assert "DONE (PASS" in summary
 
 
 # The two-decoder harness of the table's collisions: z3 takes over ten minutes for step
-# 13 of it, boolector seconds (docs/verification.md); depth 13 holds the clear after
-# reset, a table commit and a first decode, the update of a second decode is deeper.
+# 13 of it, boolector seconds (docs/verification.md). BMC depth 16 (~20 s; 20 takes
+# ~140 s) holds the clear after reset, a table commit and a first decode; the covers
+# reach a collision in an updating decode at step 32.
 TINY = DecoderParams(neurons=2, dims=1, width=4, lanes=1, centre_frac=0)
 TINY_L2 = DecoderParams(neurons=4, dims=1, width=4, lanes=2, centre_frac=0)
 
 
-@pytest.mark.parametrize("params,mode,depth", [(TINY, "bmc", 13), (TINY, "cover", 13),
+@pytest.mark.parametrize("params,mode,depth", [(TINY, "bmc", 16), (TINY, "cover", 34),
                                                (TINY_L2, "bmc", 11)])
 def test_a_read_that_collides_with_a_write_is_never_used(params, mode, depth, tmp_path):
     """What makes ``no_rw_check`` on the table's banks sound (hdl/memory.py): a decoder
     whose colliding reads return arbitrary values answers as one whose reads do not."""
-    summary = check(CollisionProperties(params), mode, depth=depth, workdir=tmp_path,
-                    solver="boolector")
+    summary = check(CollisionProperties(params, deep_covers=mode == "cover"), mode,
+                    depth=depth, workdir=tmp_path, solver="boolector")
     assert "PASS" in summary
     if mode == "cover":
-        assert summary.count("reached cover statement") == 2
+        assert summary.count("reached cover statement") == 3
 
 
 @pytest.mark.parametrize("mode,depth", [("bmc", 12), ("cover", 10)])

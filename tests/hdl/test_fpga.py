@@ -429,9 +429,9 @@ def test_the_default_coprocessor_against_the_goal(tmp_path):
     assert 0 < lutram_bits < table_bits / 4
     assert rep["lut_levels"] <= GOAL["lut_levels"]
     assert rep["muxf"] == 0 and rep["carry"] > 0
-    # The LUT goal, and a guard against regressions of the figure in docs/fpga.md
-    # (5,132 LUTs, 23.9%).
-    assert rep["luts"] <= 5200
+    # The LUT goal (25%: 5,376), and a guard against regressions of the figure in
+    # docs/fpga.md (5,257 LUTs, 24.4%, with the decode pipeline of section 9).
+    assert rep["luts"] <= 5330
     goal = rep.goal()
     assert all(met for _, _, met in goal.values()), goal
     assert rep["luts"] <= int(GOAL["lut_fraction"] * XC2V2000["luts"]) == 5376

@@ -55,11 +55,15 @@ MUTANTS = {
         "s2_act[l].eq(word.valid & (dist.d < word.t))",
         "s2_act[l].eq(word.valid & (dist.d <= word.t))", "rtl"),
     "centre_moves_away": ("centre update", centre_update,
-        "m.d.comb += v.eq(self.c[i] + step)", "m.d.comb += v.eq(self.c[i] - step)", "rtl"),
-    "centre_zero_ignored": ("centre update", centre_update,
-        "low.eq(self.load | self.zero | neg)", "low.eq(self.load | neg)", "rtl"),
-    "threshold_never_holds": ("threshold update", threshold_update,
-        "t_floor.eq(Mux(self.t_hold, self.t, self.t_min))", "t_floor.eq(self.t_min)", "rtl"),
+        "m.d.comb += v.eq(c + step)", "m.d.comb += v.eq(c - step)", "rtl"),
+    "centre_step_one_cycle_late": ("centre update (pipeline)", centre_update,
+        "for d in range(self.latency):", "for d in range(self.latency + 1):", "rtl"),
+    "pruned_word_kept": ("neuron unit (pruned word zero)", neuron_unit,
+        "m.d.sync += wr_word.eq(Mux(w_pruned, 0, new))", "m.d.sync += wr_word.eq(new)",
+        "rtl"),
+    "pr_never_holds": ("threshold update", threshold_update,
+        "pr_floor.eq(Mux(self.pr_hold, self.pr, self.pr_min))", "pr_floor.eq(self.pr_min)",
+        "rtl"),
     "decay_floor_off_by_one": ("threshold update (decay)", threshold_update,
         "diff.eq(x - floor_value),", "diff.eq(x - floor_value - 1),", "cocotb"),
     "prune_compare_inverted": ("pruning", pruning,
@@ -85,7 +89,8 @@ MUTANTS = {
     "clear_stops_a_row_early": ("control FSM", control,
         "with m.If(k == D - 1):", "with m.If(k == D - 2):", "rtl"),
     "update_walk_one_cycle_long": ("control FSM", control,
-        "with m.If(k_inc == n_upd):", "with m.If(k == n_upd):", "rtl"),
+        "last.eq(self.updates + (UPDATE_LATENCY - 2))",
+        "last.eq(self.updates + (UPDATE_LATENCY - 1))", "rtl"),
     "cycle_count_from_zero": ("control FSM", control,
         "m.d.sync += [phase.eq(Phase.NORM), k.eq(0), count.eq(1)]",
         "m.d.sync += [phase.eq(Phase.NORM), k.eq(0), count.eq(0)]", "rtl"),
@@ -212,7 +217,7 @@ def test_mutant_is_killed(name, monkeypatch, tmp_path):
 
 def test_the_unmutated_rtl_passes_the_killers(monkeypatch, tmp_path):
     """The killers fail only on a mutant: a replacement that changes nothing survives."""
-    same = "with m.If(k_inc == n_upd):"
+    same = "with m.If(k == last):"
     assert kill_rtl(monkeypatch, control, same, same) is None
     same = "m.d.comb += wr_err.eq(~wr_ok | self.busy"
     assert kill_busy(monkeypatch, decoder_state, same, same) is None

@@ -139,15 +139,15 @@ def test_a_write_while_busy_gets_slverr_and_changes_nothing(label, name, value):
 
 
 def test_bus_transaction_cycles():
-    """docs/arm-decoder.md section 9: 4 cycles a transaction, 5 with a shadow load."""
+    """docs/arm-decoder.md section 9: 4 cycles a transaction, 6 with a shadow load."""
     params = SHAPES["N16-n2-W8-L1"]
     rtl = AmaranthBus(params)
     rm = register_map(params)
     for op, cycles in [(lambda: rtl.read(rm.addr("STATUS")), 4),
                        (lambda: rtl.write(rm.addr("T_MIN"), 5), 4),
-                       (lambda: rtl.write(rm.addr("TABLE_INDEX"), 3), 5),
+                       (lambda: rtl.write(rm.addr("TABLE_INDEX"), 3), 6),
                        (lambda: rtl.write(rm.addr("TABLE_CTRL"), 1), 4),
-                       (lambda: rtl.write(rm.addr("TABLE_CTRL"), 2), 5)]:
+                       (lambda: rtl.write(rm.addr("TABLE_CTRL"), 2), 6)]:
         before = rtl.cycles
         op()
         assert rtl.cycles - before == cycles
