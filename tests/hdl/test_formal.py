@@ -44,13 +44,15 @@ def test_decoder_covers(tmp_path):
     assert "DONE (PASS" in summary and summary.count("reached cover statement") == 4
 
 
-@pytest.mark.parametrize("mode,depth", [("bmc", 6), ("cover", 12)])
+@pytest.mark.parametrize("mode,depth", [("bmc", 10), ("cover", 12)])
 def test_a_write_refused_while_busy_changes_nothing(mode, depth, tmp_path):
     """Two decoders' states driven alike but for one write withheld from the second
-    while the first is BUSY: they stay indistinguishable. Depth 6 (~30 s with z3; 7
-    takes ~2 min, 8 over 6): a refused write in the first cycles after reset and its
-    effects through step 5, seen at once in what the states drive to the engine."""
-    summary = check(BusyWriteProperties(SMALL), mode, depth=depth, workdir=tmp_path)
+    while the first is BUSY: they stay indistinguishable. Depth 10 with boolector
+    (~36 s; z3 took ~30 s for depth 6, ~2 min for 7; boolector 105 s for 12): refused
+    writes in the first cycles after reset and their effects through step 9, seen at
+    once in what the states drive to the engine."""
+    summary = check(BusyWriteProperties(SMALL), mode, depth=depth, workdir=tmp_path,
+                    solver="boolector")
     print(summary)
     assert "DONE (PASS" in summary
 
