@@ -13,7 +13,7 @@ from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
 from .contract.params import MUL_LATENCY, SHIFT_BITS
-from .threshold_update import shift_right
+from .threshold_update import delay, shift_right
 
 __all__ = ["CentreUpdate"]
 
@@ -73,21 +73,13 @@ class CentreUpdate(wiring.Component):
         cw, tw = self.cw, self.tw
         top = (1 << cw) - 1
         # The rate waits for the product; C for the step.
-        shift = self.alpha_shift
-        for d in range(MUL_LATENCY):
-            nxt = Signal.like(shift, name=f"alpha_shift_d{d + 1}")
-            m.d.sync += nxt.eq(shift)
-            shift = nxt
+        shift = delay(m, self.alpha_shift, MUL_LATENCY, "alpha_shift")
         for i in range(self.dims):
             m.d.comb += [
                 self.mul_a[i].eq(self.s[i] - self.c[i]),
                 self.mul_b[i].eq(self.t),
             ]
-            c = self.c[i]
-            for d in range(self.latency):
-                nxt = Signal.like(c, name=f"c{i}_d{d + 1}")
-                m.d.sync += nxt.eq(c)
-                c = nxt
+            c = delay(m, self.c[i], self.latency, f"c{i}")
             # |T (S - C)| < 2**(tw + cw), so floor(product / 2**cw) fits in tw + 1 bits.
             q = Signal(signed(tw + 1), name=f"q{i}")
             m.d.comb += q.eq(self.product[i][cw:cw + tw + 1])

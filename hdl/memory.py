@@ -124,8 +124,7 @@ class NeuronMemory(wiring.Component):
                 # synthesis folds both into the block RAM's port (output reset SSR).
                 rd_a = mem.read_port(domain="comb")
                 q = Signal(NeuronLayout(p), name=f"bank{b}_a_q")
-                read = _arbitrary_if(a_hit, rd_a.data) if probe is not None else rd_a.data
-                m.d.sync += q.eq(Mux(self.rd_gate, read, 0))
+                m.d.sync += q.eq(Mux(self.rd_gate, _arbitrary_if(a_hit, rd_a.data), 0))
             else:
                 rd_a = mem.read_port()
                 q = _arbitrary_if(a_hit, rd_a.data)

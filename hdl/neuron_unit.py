@@ -32,7 +32,7 @@ from .centre_update import CentreUpdate
 from .control import Phase, counter_bits
 from .distance import ManhattanDistance
 from .memory import NeuronLayout
-from .threshold_update import ThresholdUpdate
+from .threshold_update import ThresholdUpdate, delay
 
 __all__ = ["NeuronUnit", "learning_members", "memory_members", "decision_members",
            "shared_members"]
@@ -47,15 +47,6 @@ def _first(m, bits, name):
             m.d.comb += idx.eq(i)
     m.d.comb += anyb.eq(Cat(*bits).any())
     return idx, anyb
-
-
-def delay(m, value, cycles, name):
-    """``value`` delayed by ``cycles`` registers (``value`` itself for 0)."""
-    for d in range(cycles):
-        nxt = Signal.like(value, name=f"{name}_d{d + 1}")
-        m.d.sync += nxt.eq(value)
-        value = nxt
-    return value
 
 
 def _pick(values, index):
@@ -241,17 +232,16 @@ class NeuronUnit(wiring.Component):
         # Trackers, reset in NORM, updated by the last stage.
         cnt = [Signal(range(D + 1), name=f"cnt{l}") for l in range(L)]
         lists = []
-        # One address per list, a register (SCAN writes at the count, DECIDE and UPDATE
-        # read at the walk's position in that list), so that each maps to single-port
-        # LUT RAM with nothing in front of its address.
+        # One address per list, a register: the position lpos, which SCAN steps with the
+        # count (both from 0, one per active neuron tracked: it writes at the count) and
+        # DECIDE and UPDATE walk; so each list maps to single-port LUT RAM with nothing
+        # in front of its address.
         lpos = [Signal(range(D + 1), name=f"list{l}_pos") for l in range(L)]
-        list_addr = [Signal(range(D), name=f"list{l}_addr") for l in range(L)]
-        m.d.comb += [list_addr[l].eq(lpos[l]) for l in range(L)]
         for l in range(L):
             lst = Memory(shape=unsigned(aw), depth=D, init=[])
             m.submodules[f"list{l}"] = lst
             lists.append((lst.write_port(), lst.read_port(domain="comb")))
-            m.d.comb += [lists[l][0].addr.eq(list_addr[l]), lists[l][1].addr.eq(list_addr[l])]
+            m.d.comb += [lists[l][0].addr.eq(lpos[l]), lists[l][1].addr.eq(lpos[l])]
         used = Signal(ib + 1)
         # free_*: the neuron a create takes, set up in NORM as the first one past the
         # scanned words (word R of bank 0) if the memory has it, replaced by the first
@@ -315,7 +305,9 @@ class NeuronUnit(wiring.Component):
         prune = Signal()        # prune cand_idx in this decode's UPDATE
         pr_decay = Signal()     # several active: step 5's Pr decay applies
         # Eq. (3): the decay of eq. (2) on T_ini, which holds through the decode, so
-        # that its pipeline has T_ini' ready long before DECIDE stores it.
+        # that its pipeline has T_ini' ready long before DECIDE stores it. (A unit of
+        # its own rather than decay() alone: its Pr half has constant inputs and goes,
+        # and yosys maps the unit 24 LUTs smaller.)
         m.submodules.initial_threshold = tu_ini = ThresholdUpdate(tw=p.tw)
         m.d.comb += [
             tu_ini.t.eq(self.t_ini), tu_ini.t_min.eq(self.t_min),

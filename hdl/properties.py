@@ -321,8 +321,8 @@ class DecoderProperties(wiring.Component):
       is below N or 0xFFFF (none).
 
     Covered: a decode that creates a neuron and one that updates (DONE, nothing
-    created); with ``deep_covers``, also one with two active neurons and a prune (they
-    need several decodes, beyond the depth a test can afford: docs/verification.md).
+    created); with ``deep_covers``, also one with two active neurons and a prune (a
+    third decode: depth 42 with boolector, docs/verification.md).
     """
 
     def __init__(self, params, *, deep_covers=False):
@@ -529,8 +529,7 @@ class CollisionProperties(wiring.Component):
     follows reset), then a read of STATUS after it ended; one while idle after a table
     commit, then a read; so that collisions do happen within the depth and the
     property is not vacuous. With ``deep_covers``, also one in a decode that updated a
-    neuron (the second decode: beyond the depth a test can afford,
-    ``docs/verification.md``).
+    neuron (the second decode: depth 34 with boolector, ``docs/verification.md``).
     """
 
     def __init__(self, params, *, deep_covers=False):

@@ -14,7 +14,7 @@ from amaranth.lib.wiring import In, Out
 
 from .contract.params import PR_BITS, SHIFT_BITS
 
-__all__ = ["ThresholdUpdate", "decay", "shift_right"]
+__all__ = ["ThresholdUpdate", "decay", "delay", "shift_right"]
 
 
 def shift_right(m, value, shift, name):
@@ -33,6 +33,16 @@ def shift_right(m, value, shift, name):
     return v
 
 
+def delay(m, value, cycles, name):
+    """Add to ``m`` ``cycles`` registers after ``value``; return the last (``value``
+    itself for 0)."""
+    for d in range(cycles):
+        nxt = Signal.like(value, name=f"{name}_d{d + 1}")
+        m.d.sync += nxt.eq(value)
+        value = nxt
+    return value
+
+
 def decay(m, x, floor_value, shift, name):
     """Add to ``m`` the decay of unsigned ``x`` toward ``floor_value`` in a pipeline of
     three stages (difference, shift, subtraction, each registered); return x' of the
@@ -43,14 +53,12 @@ def decay(m, x, floor_value, shift, name):
     """
     w = max(len(x), len(floor_value))
     diff = Signal(signed(w + 1), name=f"{name}_diff")
-    x1, x2 = Signal(w, name=f"{name}_x1"), Signal(w, name=f"{name}_x2")
-    shift1 = Signal.like(shift, name=f"{name}_shift1")
     part = Signal(w, name=f"{name}_part")
     out = Signal(unsigned(w), name=f"{name}_new")
     m.d.sync += [
-        diff.eq(x - floor_value), x1.eq(x), shift1.eq(shift),
-        part.eq(shift_right(m, diff, shift1, name)[:w]), x2.eq(x1),
-        out.eq(x2 - part),
+        diff.eq(x - floor_value),
+        part.eq(shift_right(m, diff, delay(m, shift, 1, f"{name}_shift"), name)[:w]),
+        out.eq(delay(m, x, 2, f"{name}_x") - part),
     ]
     return out
 
