@@ -80,6 +80,8 @@ class ControlUnit(wiring.Component):
     busy : Out(1)
     finish : Out(1)
         The last cycle of a decode.
+    ends : Out(1)
+        The last cycle of a decode or a clear: IDLE follows.
     cycles : Out(cycle_bits)
         Cycles of the current decode so far, counting this one (wide enough for the
         longest decode; the CYCLES register zero-extends it).
@@ -104,6 +106,7 @@ class ControlUnit(wiring.Component):
             "scan_end": Out(1),
             "busy": Out(1),
             "finish": Out(1),
+            "ends": Out(1),
             "cycles": Out(self.cycle_bits),
         })
 
@@ -115,7 +118,10 @@ class ControlUnit(wiring.Component):
         m.d.comb += k_inc.eq(k + 1)
         # Counts the cycles of a decode, this one included: 1 in NORM.
         count = self.cycles
-        m.d.comb += self.busy.eq(phase != Phase.IDLE)
+        clear_last = Signal()     # CLEAR's last word
+        m.d.comb += [clear_last.eq(k == D - 1),
+                     self.busy.eq(phase != Phase.IDLE),
+                     self.ends.eq(self.finish | ((phase == Phase.CLEAR) & clear_last))]
         with m.If((phase != Phase.IDLE) & (phase != Phase.CLEAR)):
             m.d.sync += count.eq(count + 1)
 
@@ -128,7 +134,7 @@ class ControlUnit(wiring.Component):
         with m.Switch(phase):
             with m.Case(Phase.CLEAR):
                 m.d.sync += k.eq(k_inc)
-                with m.If(k == D - 1):
+                with m.If(clear_last):
                     m.d.sync += [phase.eq(Phase.IDLE), k.eq(0)]
             with m.Case(Phase.IDLE):
                 with m.If(self.clear):

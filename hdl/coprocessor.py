@@ -177,6 +177,12 @@ class Coprocessor(wiring.Component):
         mine = Signal()
         m.d.comb += mine.eq(bus.valid & (target >= K) & ~g_ack)
         start_sel = bus.wdata[:K]
+        # START reaches the decoders from a register (in the acknowledge cycle, as a
+        # decoder's own CTRL.START): the global window's decoding stays off their
+        # request logic.
+        start_q = Signal(K)
+        m.d.sync += start_q.eq(0)
+        m.d.comb += [c.start.eq(start_q[k]) for k, c in enumerate(cores)]
         with m.If(g_ack):
             m.d.sync += [g_ack.eq(0), g_rdata.eq(0), g_err.eq(0)]
         with m.Elif(mine):
@@ -195,8 +201,7 @@ class Coprocessor(wiring.Component):
                                          g_err.eq(0)]
                 with m.Elif((offset == 0x008) & (bus.wstrb == 0b1111)
                             & ~(start_sel & busys).any()):
-                    m.d.sync += g_err.eq(0)
-                    m.d.comb += [c.start.eq(start_sel[k]) for k, c in enumerate(cores)]
+                    m.d.sync += [g_err.eq(0), start_q.eq(start_sel)]
 
         m.d.comb += [
             bus.ack.eq(g_ack | Cat(c.bus.ack for c in cores).any()),

@@ -49,6 +49,7 @@ class EngineSignature(wiring.Signature):
             "decide": Out(1),        # DECIDE: the res_* values are stored
             "writing": Out(1),       # DECIDE or UPDATE: the active list is written
             "finish": Out(1),        # last cycle of a decode: DONE, CYCLES, DECODES
+            "ends": Out(1),          # last cycle of a decode or a clear: IDLE follows
             # the decode's cycle count, valid with finish (zero before)
             "cycles": Out(cycle_bits(p)),
             # the normaliser's inputs: the decoder's INPUT and NORM_* registers
@@ -109,6 +110,7 @@ class DecodeEngine(wiring.Component):
             port.decide.eq(phase == Phase.DECIDE),
             port.writing.eq((phase == Phase.DECIDE) | (phase == Phase.UPDATE)),
             port.finish.eq(ctl.finish),
+            port.ends.eq(ctl.ends),
             # valid with finish (when the decoders store it), zero before: the count
             # changes every cycle and goes to every decoder
             port.cycles.eq(Mux(ctl.finish, ctl.cycles, 0)),

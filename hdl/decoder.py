@@ -83,19 +83,24 @@ class DecoderCore(wiring.Component):
         Start a decode, as CTRL.START does (ignored while busy).
     irq : Out(1)
     busy : Out(1)
+    state : DecoderState
+    engine : DecodeEngine
+        Its two parts (the formal harnesses watch the engine's port).
     """
 
     def __init__(self, params=None, *, learning=None, collision_probe=None):
         self.params, self.learning = _check(params, learning)
         self.regmap = register_map(self.params)
         self.collision_probe = collision_probe
+        self.state = DecoderState(self.params, learning=self.learning,
+                                  collision_probe=collision_probe)
+        self.engine = DecodeEngine(self.params)
         super().__init__(core_members())
 
     def elaborate(self, platform):
         m = Module()
-        m.submodules.state = state = DecoderState(self.params, learning=self.learning,
-                                                  collision_probe=self.collision_probe)
-        m.submodules.engine = engine = DecodeEngine(self.params)
+        m.submodules.state = state = self.state
+        m.submodules.engine = engine = self.engine
         wiring.connect(m, wiring.flipped(self.bus), state.bus)
         wiring.connect(m, engine.port, state.engine)
         m.d.comb += [

@@ -160,28 +160,45 @@ class DecoderState(wiring.Component):
         # -------------------------------------------------------- the engine
         start = Signal()           # CTRL.START or AUTOSTART, from the bus
         clear = Signal()           # CTRL.CLEAR, from the bus
+        # The bus's START and CLEAR are registered first (BUSY from the write's
+        # acknowledge on, as before), so that the request logic below starts from
+        # registers: the write's decoding stays off DONE's and the requests' enables.
+        bus_start = Signal()
+        bus_clear = Signal()
+        m.d.sync += [bus_start.eq(start), bus_clear.eq(clear)]
         want_start = Signal()
-        m.d.comb += want_start.eq(start | self.start)
+        m.d.comb += want_start.eq(bus_start | self.start)
         # A request is registered before it goes to the engine (the bus's decoding stays
         # off the engine's control), and (shared) waits there until the engine takes it
         # (lowest decoder first). BUSY rises with it.
         pend_start = Signal()
         pend_clear = Signal()
+        engaged = Signal()         # a request waits, or the engine works for this decoder
         new_req = Signal()
-        m.d.comb += new_req.eq((want_start | clear) & ~self.busy)
+        m.d.comb += new_req.eq((want_start | bus_clear) & ~engaged)
         m.d.comb += [self.req_start.eq(pend_start), self.req_clear.eq(pend_clear)]
         # a decoder of its own has the engine at once
         taken = self.grant if shared else pend_start | pend_clear
         with m.If(taken):
             m.d.sync += [pend_start.eq(0), pend_clear.eq(0)]
         with m.Elif(new_req):
-            m.d.sync += [pend_start.eq(~clear), pend_clear.eq(clear)]
+            m.d.sync += [pend_start.eq(~bus_clear), pend_clear.eq(bus_clear)]
             # A waiting decode is a decode in progress: DONE falls now.
-            with m.If(~clear):
+            with m.If(~bus_clear):
                 m.d.sync += done.eq(0)
-        mine = Signal()            # the engine is working for this decoder
-        m.d.comb += [mine.eq((self.sel if shared else 1) & eng.busy),
-                     self.busy.eq(pend_start | pend_clear | mine)]
+        # The engine works for this decoder: (sel if shared else 1) & eng.busy, kept in
+        # a register of its own from the events that change it (the engine starts the
+        # cycle after it takes the request, and is idle after ``ends``), so that BUSY
+        # and the write refusal start from registers here, not from the selector's
+        # ``sel``, which fans out to every value this decoder hands the engine. After
+        # reset the engine clears every decoder's memory.
+        mine = Signal(init=1)
+        with m.If(taken):
+            m.d.sync += mine.eq(1)
+        with m.Elif(eng.ends):
+            m.d.sync += mine.eq(0)
+        m.d.comb += [engaged.eq(pend_start | pend_clear | mine),
+                     self.busy.eq(engaged | bus_start | bus_clear)]
 
         def to_engine(port, value):
             """Hand ``value`` to the engine: as it is, or (shared) zero unless ``sel``
@@ -220,7 +237,8 @@ class DecoderState(wiring.Component):
             m.d.sync += [done.eq(1), cycles.eq(eng.cycles), decodes.eq(decodes + 1)]
 
         # The active list: two single-port LUT RAMs (one address each, the engine's
-        # while it writes, the bus's otherwise: ACTIVE is defined only once DONE).
+        # while it works for this decoder, the bus's otherwise: ACTIVE is defined only
+        # once DONE; a register, ``mine``, selects).
         act_addr = Signal(max(1, (p.active_words - 1).bit_length()))
         outs = []
         for h in range(2):
@@ -228,7 +246,7 @@ class DecoderState(wiring.Component):
             m.submodules[f"active{h}"] = om
             outs.append((om.write_port(), om.read_port(domain="comb")))
         out_addr = Signal.like(act_addr)
-        m.d.comb += out_addr.eq(Mux(eng.writing & mine, eng.out_count >> 1, act_addr))
+        m.d.comb += out_addr.eq(Mux(mine, eng.out_count >> 1, act_addr))
         for h in range(2):
             wp, rp = outs[h]
             m.d.comb += [rp.addr.eq(out_addr), wp.addr.eq(out_addr),
@@ -255,9 +273,8 @@ class DecoderState(wiring.Component):
         table_row = commit_idx >> lb
         if shared:
             m.d.comb += mem.rd_gate.eq(self.sel)
-        serving = eng.busy & mine
         for l in range(L):
-            with m.If(serving):
+            with m.If(mine):
                 m.d.comb += [mem.rd_addr[l].eq(eng.rd_addr[l]), mem.wr_addr[l].eq(eng.wr_addr[l])]
             with m.Else():
                 m.d.comb += [mem.rd_addr[l].eq(commit_idx >> lb),
@@ -400,11 +417,21 @@ class DecoderState(wiring.Component):
         rd_word = Signal(32)
         m.d.comb += rd_word.eq(Mux(addr[11], active_word, fixed_word))
 
+        # A write is refused as a whole (unmapped, read-only, busy, partial strobes) or,
+        # for TABLE_INDEX alone, by its data. A register's write enable needs only what
+        # its own address hit does not imply: BUSY and the strobes (a hit on a writable
+        # register is a mapped, writable word), and, for TABLE_INDEX, the data's range
+        # check. The address map's bit select and the data's carry chain stay in ``err``,
+        # off the clock enables of hundreds of flip-flops (the ECP5's critical path,
+        # docs/fpga.md section 9).
         index_ok = Signal()        # a TABLE_INDEX write names a neuron
         m.d.comb += index_ok.eq(word[:16] < p.neurons)
+        may_write = Signal()       # a write to a writable register would be carried out
+        m.d.comb += may_write.eq(bus.write & ~self.busy & (bus.wstrb == 0b1111))
+        refused = Signal()
+        m.d.comb += refused.eq(~wr_ok | self.busy | (bus.wstrb != 0b1111))
         wr_err = Signal()
-        m.d.comb += wr_err.eq(~wr_ok | self.busy | (bus.wstrb != 0b1111)
-                              | (hit("TABLE_INDEX") & ~index_ok))
+        m.d.comb += wr_err.eq(refused | (hit("TABLE_INDEX") & ~index_ok))
 
         with m.If(stage == 1):
             m.d.sync += [stage.eq(0), rdata.eq(0), err.eq(0)]
@@ -417,13 +444,15 @@ class DecoderState(wiring.Component):
             m.d.sync += [stage.eq(1), err.eq(Mux(bus.write, wr_err, ~rd_ok))]
             with m.If(~bus.write & rd_ok):
                 m.d.sync += rdata.eq(rd_word)
-            with m.Elif(~wr_err):
+            # not an Elif: a write's enables would then wait for the read's address check
+            with m.If(may_write):
                 for r in fixed:
                     if r.access == "ro":
                         continue
                     with m.If(hit(r.name)):
                         if r.kind == "TABLE_INDEX":
-                            m.d.sync += [table_index.eq(word[:16]), stage.eq(2)]
+                            with m.If(index_ok):
+                                m.d.sync += [table_index.eq(word[:16]), stage.eq(2)]
                         elif r.kind == "TABLE_CTRL":
                             commit = word[r.field("COMMIT").lsb]
                             nxt = word[r.field("NEXT").lsb]

@@ -286,9 +286,12 @@ class NeuronUnit(wiring.Component):
         create = Signal()
         absorb = Signal()
         updates = self.updates
+        # "None active" is ~cand_found (a register: the scan found an active neuron),
+        # not total == 0, which would put the lanes' count sum in front of the create's
+        # write enable and the walk's first item.
         m.d.comb += [
-            create.eq((total == 0) & free_found),
-            absorb.eq((total == 0) & ~free_found),
+            create.eq(~cand_found & free_found),
+            absorb.eq(~cand_found & ~free_found),
             self.create.eq(create),
             updates.eq(Mux(absorb, 1, total)),
         ]

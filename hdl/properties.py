@@ -25,6 +25,7 @@ from amaranth.lib import wiring
 from .bus import SLVERR, AxiLiteSlave
 from .contract.errors import MbaError
 from .contract.model import decode_cycles
+from .contract.params import NORM_CYCLES, SCAN_LATENCY, UPDATE_LATENCY
 
 __all__ = ["AxiLiteSlaveProperties", "DecoderProperties", "BusyWriteProperties",
            "ResetProperties", "CollisionProperties", "CoprocessorCollisionProperties",
@@ -318,7 +319,15 @@ class DecoderProperties(wiring.Component):
       N/L);
     - a write request that arrives while BUSY gets ``err``;
     - STATUS.USED <= N, RESULT.COUNT <= N, and every index that EVENTS and ACTIVE report
-      is below N or 0xFFFF (none).
+      is below N or 0xFFFF (none);
+    - the exact cycle count (``docs/arm-decoder.md``, section 9): a decode that starts
+      with R = ceil(H/L) (the engine's ``rows``) and writes u neurons back in UPDATE ends
+      with CYCLES = NORM_CYCLES + R + SCAN_LATENCY + 1, + u + UPDATE_LATENCY - 1 when
+      u > 0 (:func:`~.contract.model.pipeline_cycles`);
+    - RESULT.COUNT read after that decode is u less the pruned neuron, or 1 when it
+      created one (u = 0);
+    - H bounds every valid word the engine writes: after a decode, each lies in a word
+      below the engine's ``rows``.
 
     Covered: a decode that creates a neuron and one that updates (DONE, nothing
     created); with ``deep_covers``, also one with two active neurons and a prune (a
@@ -361,6 +370,52 @@ class DecoderProperties(wiring.Component):
         def index_ok(v):
             return (v < p.neurons) | (v == INDEX_NONE)
 
+        # The exact cycle count, from what the engine is given (R) and does (u).
+        eng = dut.engine.port
+        norm_last = Signal()
+        m.d.sync += norm_last.eq(eng.norm)
+        begins = eng.norm & ~norm_last
+        r0 = Signal.like(eng.rows)
+        updating = eng.writing & ~eng.decide        # UPDATE
+        written = sum(eng.wr_en[l] for l in range(p.lanes))
+        u = Signal(range(p.neurons + 2))            # write-backs so far in UPDATE
+        u_all = u + Mux(updating, written, 0)
+        pruned_here = Signal()
+        with m.If(begins):
+            m.d.sync += [r0.eq(eng.rows), u.eq(0), pruned_here.eq(0)]
+        with m.Elif(updating):
+            m.d.sync += u.eq(u_all)
+        with m.If(eng.set_pruned):
+            m.d.sync += pruned_here.eq(1)
+        base = NORM_CYCLES + r0 + SCAN_LATENCY + 1
+        with m.If(~rst & eng.finish):
+            m.d.comb += [
+                Assert(u_all <= p.neurons),
+                Assert(eng.cycles == Mux(u_all == 0, base, base + u_all + UPDATE_LATENCY - 1)),
+            ]
+        # RESULT.COUNT of the last decode (none since: a decode or a clear ends this).
+        last = Signal()
+        want = Signal(range(p.neurons + 1))
+        with m.If(eng.finish):
+            m.d.sync += [last.eq(1),
+                         want.eq(Mux(u_all == 0, 1, u_all - (pruned_here | eng.set_pruned)))]
+        with m.Elif(begins | eng.clearing):
+            m.d.sync += last.eq(0)
+        asked_last = Signal()                        # the read was asked after it
+        with m.If(new):
+            m.d.sync += asked_last.eq(last)
+        with m.If(read & asked_last & (addr == result.offset)):
+            m.d.comb += Assert(f(result, "COUNT") == want)
+        # H bounds the valid words the engine writes.
+        reach = Signal(range(p.depth + 1))           # words up to the highest valid write
+        with m.If(eng.clearing):
+            m.d.sync += reach.eq(0)
+        for l in range(p.lanes):
+            with m.If(eng.wr_en[l] & eng.wr_data[l].valid & (eng.wr_addr[l] >= reach)):
+                m.d.sync += reach.eq(eng.wr_addr[l] + 1)
+        with m.If(~rst & ~dut.busy):
+            m.d.comb += Assert(reach <= eng.rows)
+
         with m.If(read & (addr == status.offset)):
             m.d.comb += Assert(f(status, "USED") <= p.neurons)
         with m.If(read & (addr == result.offset)):
@@ -376,7 +431,7 @@ class DecoderProperties(wiring.Component):
         ]
         if self.deep_covers:
             m.d.comb += [
-                Cover(read & (addr == result.offset) & (f(result, "COUNT") >= 2)),
+                Cover(read & asked_last & (addr == result.offset) & (f(result, "COUNT") >= 2)),
                 Cover(read & (addr == status.offset) & f(status, "PRUNED")),
             ]
         return m

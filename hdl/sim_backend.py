@@ -10,6 +10,8 @@ on the cocotb backends.
 from amaranth import ClockDomain, Module
 from amaranth.sim import Simulator
 
+from .contract.errors import MbaError
+from .contract.model import clear_cycles, decode_cycles
 from .contract.params import DecoderParams
 from .decoder import ArmDecoder
 
@@ -133,12 +135,19 @@ class AmaranthBus:
         return self._run(tb)
 
     def wait_idle(self):
-        """Run until the decoder is not busy (a decode or a clear has finished)."""
+        """Run until the decoder is not busy (a decode or a clear has finished); a
+        design that stays busy far longer than any decode raises MbaError."""
         dut = self.dut
+        p = self.params
+        # every window's decoder (up to 15) decoding a full table after a clear, in turn
+        bound = 16 * (decode_cycles(p, p.neurons) + clear_cycles(p)) + 64
 
         async def tb(ctx):
-            while ctx.get(dut.busy):
+            for _ in range(bound):
+                if not ctx.get(dut.busy):
+                    return
                 await self._tick(ctx)
+            raise MbaError(f"the simulated design stayed busy for more than {bound} cycles")
 
         self._run(tb)
 

@@ -254,7 +254,11 @@ def bus_errors_change_nothing(ls):
         for r in rm:
             if r.access == "ro":
                 assert d.bus.write(r.offset, 0) == SLAVE_ERROR, r.name
-        assert d.bus.write(rm.addr("TABLE_INDEX"), p.neurons) == SLAVE_ERROR
+        # past N, and past N by a value whose low index bits name a neuron
+        index = d.bus.read(rm.addr("TABLE_INDEX"))
+        for bad in (p.neurons, p.neurons + 1, 0xFFFF):
+            assert d.bus.write(rm.addr("TABLE_INDEX"), bad) == SLAVE_ERROR
+            assert d.bus.read(rm.addr("TABLE_INDEX")) == index, bad
         assert d.bus.write(rm.addr("T_MIN"), 5, strb=0b0011) == SLAVE_ERROR
     assert (ls.registers(), ls.table()) == before
 

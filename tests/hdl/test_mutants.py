@@ -8,6 +8,8 @@ applied while the design is elaborated. Killers:
             on the RTL in Amaranth's simulator, in lockstep with the golden model
 ``busy``    a write to each writable register during a decode (SLVERR, nothing changes)
 ``formal``  the AXI4-Lite slave's properties (``hdl.properties``), proven by SymbiYosys
+``decoder-formal``  the decoder's properties (``DecoderProperties``: the exact cycle
+            count, RESULT.COUNT, H), bounded model check with boolector
 ``cocotb``  the directed cases and a random stream on the Verilog under Icarus
 
 ``docs/verification.md`` lists the catalogue with its killers.
@@ -26,13 +28,15 @@ from hdl.contract.errors import MbaError
 from hdl.contract.model import ArmDecoderModel, SLVERR
 from hdl.contract.params import DecoderParams, LearningParams
 from hdl.contract.regmap import register_map
-from hdl.properties import AxiLiteSlaveProperties, check
+from hdl.properties import AxiLiteSlaveProperties, DecoderProperties, check
 from hdl.sim_backend import AmaranthBus
 from firmware.driver import ArmDecoderDriver
 from sim.cosim.decoder_cases import DIRECTED, random_stream
 from sim.cosim.lockstep import Lockstep
 
 PARAMS = DecoderParams(neurons=16, dims=2, lanes=2)
+#: The formal harnesses' small decoder (``tests/hdl/test_formal.py``).
+FORMAL_PARAMS = DecoderParams(neurons=4, dims=1, width=4, lanes=1, centre_frac=0)
 COCOTB = Path(__file__).resolve().parents[2] / "cocotb_tests"
 
 #: name -> (block, module, old text, new text, killer)
@@ -88,7 +92,7 @@ MUTANTS = {
         "with m.Elif(commit & shadow.valid & (table_row >= rows)):",
         "with m.Elif(commit & shadow.valid & (table_row > rows)):", "rtl"),
     "clear_stops_a_row_early": ("control FSM", control,
-        "with m.If(k == D - 1):", "with m.If(k == D - 2):", "rtl"),
+        "clear_last.eq(k == D - 1)", "clear_last.eq(k == D - 2)", "rtl"),
     "update_walk_one_cycle_long": ("control FSM", control,
         "last.eq(self.updates + (UPDATE_LATENCY - 2))",
         "last.eq(self.updates + (UPDATE_LATENCY - 1))", "rtl"),
@@ -96,13 +100,32 @@ MUTANTS = {
         "m.d.sync += [phase.eq(Phase.NORM), k.eq(0), count.eq(1)]",
         "m.d.sync += [phase.eq(Phase.NORM), k.eq(0), count.eq(0)]", "rtl"),
     "writes_while_busy_accepted": ("register file (bus response)", decoder_state,
-        "m.d.comb += wr_err.eq(~wr_ok | self.busy | (bus.wstrb != 0b1111)",
-        "m.d.comb += wr_err.eq(~wr_ok | (bus.wstrb != 0b1111)", "busy"),
+        "m.d.comb += refused.eq(~wr_ok | self.busy | (bus.wstrb != 0b1111))",
+        "m.d.comb += refused.eq(~wr_ok | (bus.wstrb != 0b1111))", "busy"),
+    "busy_write_carried_out": ("register file (write enable)", decoder_state,
+        "may_write.eq(bus.write & ~self.busy & (bus.wstrb == 0b1111))",
+        "may_write.eq(bus.write & (bus.wstrb == 0b1111))", "busy"),
+    "partial_strobe_write_carried_out": ("register file (write enable)", decoder_state,
+        "may_write.eq(bus.write & ~self.busy & (bus.wstrb == 0b1111))",
+        "may_write.eq(bus.write & ~self.busy)", "rtl"),
     "read_only_writable": ("register file (bus response)", decoder_state,
         "wr_ok.eq(low_ok & C(writable, 64).bit_select(widx, 1)),",
         "wr_ok.eq(low_ok & C(mapped, 64).bit_select(widx, 1)),", "rtl"),
     "table_index_unchecked": ("register file (bus response)", decoder_state,
-        "| (hit(\"TABLE_INDEX\") & ~index_ok))", ")", "rtl"),
+        "with m.If(index_ok):", "with m.If(1):", "rtl"),
+    "table_index_refused_with_okay": ("register file (bus response)", decoder_state,
+        "wr_err.eq(refused | (hit(\"TABLE_INDEX\") & ~index_ok))", "wr_err.eq(refused)",
+        "rtl"),
+    "count_misses_the_last_cycle": ("register file (RESULT)", decoder_state,
+        "with m.If(mine):\n            m.d.sync += count.eq(eng.count_next)",
+        "with m.If(mine & ~eng.finish):\n            m.d.sync += count.eq(eng.count_next)",
+        "decoder-formal"),
+    "created_row_not_counted": ("high-water mark", decoder_state,
+        "m.d.sync += rows.eq(eng.rows_new)", "m.d.sync += rows.eq(eng.rows_new - 1)",
+        "decoder-formal"),
+    "update_walk_one_cycle_short": ("control FSM", control,
+        "last.eq(self.updates + (UPDATE_LATENCY - 2))",
+        "last.eq(self.updates + (UPDATE_LATENCY - 3))", "decoder-formal"),
     "axi_response_always_okay": ("AXI4-Lite slave (response code)", bus,
         "m.d.sync += [resp.eq(Mux(reg.err, SLVERR, OKAY)), rdata.eq(reg.rdata)]",
         "m.d.sync += [resp.eq(OKAY), rdata.eq(reg.rdata)]", "formal"),
@@ -186,6 +209,19 @@ def kill_formal(monkeypatch, module, old, new, tmp_path):
     return None
 
 
+def kill_decoder_formal(monkeypatch, module, old, new, tmp_path):
+    """Depth 36: the clear after reset, a create and an update (the unmutated RTL
+    passes depth 44 in ``tests/hdl/test_formal.py``)."""
+    with mutated(monkeypatch, module, old, new):
+        try:
+            check(DecoderProperties(FORMAL_PARAMS), "bmc", depth=36, workdir=tmp_path,
+                  solver="boolector")
+        except MbaError as exc:
+            failed = [line for line in str(exc).splitlines() if "failed assertion" in line]
+            return f"decoder properties: {failed[0].split('summary:')[-1].strip()}"
+    return None
+
+
 def kill_cocotb(monkeypatch, module, old, new, tmp_path):
     from hdl.verilog import write_verilog
     from sim.cosim import runner
@@ -210,6 +246,8 @@ def test_mutant_is_killed(name, monkeypatch, tmp_path):
         verdict = kill_busy(monkeypatch, module, old, new)
     elif killer == "formal":
         verdict = kill_formal(monkeypatch, module, old, new, tmp_path)
+    elif killer == "decoder-formal":
+        verdict = kill_decoder_formal(monkeypatch, module, old, new, tmp_path)
     else:
         verdict = kill_cocotb(monkeypatch, module, old, new, tmp_path)
     assert verdict, f"mutant {name} of the {block} survived its killer ({killer})"
@@ -220,7 +258,7 @@ def test_the_unmutated_rtl_passes_the_killers(monkeypatch, tmp_path):
     """The killers fail only on a mutant: a replacement that changes nothing survives."""
     same = "with m.If(k == last):"
     assert kill_rtl(monkeypatch, control, same, same) is None
-    same = "m.d.comb += wr_err.eq(~wr_ok | self.busy"
+    same = "m.d.comb += refused.eq(~wr_ok | self.busy"
     assert kill_busy(monkeypatch, decoder_state, same, same) is None
     same = "read_first = Signal()"
     assert kill_formal(monkeypatch, bus, same, same, tmp_path) is None

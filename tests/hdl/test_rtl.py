@@ -151,3 +151,25 @@ def test_bus_transaction_cycles():
         before = rtl.cycles
         op()
         assert rtl.cycles - before == cycles
+
+
+def test_a_design_that_never_becomes_idle_is_an_error_not_a_hang():
+    """AmaranthBus waits for the clear after reset with a bound: a broken design (a
+    mutant whose engine never ends) fails the test that builds it instead of hanging."""
+    from amaranth import Module
+    from amaranth.lib import wiring
+    from amaranth.lib.wiring import In, Out
+    from hdl.bus import AxiLiteSignature
+    from hdl.contract.errors import MbaError
+
+    class Stuck(wiring.Component):
+        s_axil: In(AxiLiteSignature(12))
+        busy: Out(1)
+
+        def elaborate(self, platform):
+            m = Module()
+            m.d.comb += self.busy.eq(1)
+            return m
+
+    with pytest.raises(MbaError, match="stayed busy for more than"):
+        AmaranthBus(DecoderParams(neurons=8, dims=1), dut=Stuck())
