@@ -428,10 +428,8 @@ class DecoderState(wiring.Component):
         m.d.comb += index_ok.eq(word[:16] < p.neurons)
         may_write = Signal()       # a write to a writable register would be carried out
         m.d.comb += may_write.eq(bus.write & ~self.busy & (bus.wstrb == 0b1111))
-        refused = Signal()
-        m.d.comb += refused.eq(~wr_ok | self.busy | (bus.wstrb != 0b1111))
-        wr_err = Signal()
-        m.d.comb += wr_err.eq(refused | (hit("TABLE_INDEX") & ~index_ok))
+        wr_err = Signal()          # (used for writes only)
+        m.d.comb += wr_err.eq(~(wr_ok & may_write) | (hit("TABLE_INDEX") & ~index_ok))
 
         with m.If(stage == 1):
             m.d.sync += [stage.eq(0), rdata.eq(0), err.eq(0)]

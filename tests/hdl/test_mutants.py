@@ -100,9 +100,6 @@ MUTANTS = {
         "m.d.sync += [phase.eq(Phase.NORM), k.eq(0), count.eq(1)]",
         "m.d.sync += [phase.eq(Phase.NORM), k.eq(0), count.eq(0)]", "rtl"),
     "writes_while_busy_accepted": ("register file (bus response)", decoder_state,
-        "m.d.comb += refused.eq(~wr_ok | self.busy | (bus.wstrb != 0b1111))",
-        "m.d.comb += refused.eq(~wr_ok | (bus.wstrb != 0b1111))", "busy"),
-    "busy_write_carried_out": ("register file (write enable)", decoder_state,
         "may_write.eq(bus.write & ~self.busy & (bus.wstrb == 0b1111))",
         "may_write.eq(bus.write & (bus.wstrb == 0b1111))", "busy"),
     "partial_strobe_write_carried_out": ("register file (write enable)", decoder_state,
@@ -114,7 +111,8 @@ MUTANTS = {
     "table_index_unchecked": ("register file (bus response)", decoder_state,
         "with m.If(index_ok):", "with m.If(1):", "rtl"),
     "table_index_refused_with_okay": ("register file (bus response)", decoder_state,
-        "wr_err.eq(refused | (hit(\"TABLE_INDEX\") & ~index_ok))", "wr_err.eq(refused)",
+        "wr_err.eq(~(wr_ok & may_write) | (hit(\"TABLE_INDEX\") & ~index_ok))",
+        "wr_err.eq(~(wr_ok & may_write))",
         "rtl"),
     "count_misses_the_last_cycle": ("register file (RESULT)", decoder_state,
         "with m.If(mine):\n            m.d.sync += count.eq(eng.count_next)",
@@ -258,7 +256,7 @@ def test_the_unmutated_rtl_passes_the_killers(monkeypatch, tmp_path):
     """The killers fail only on a mutant: a replacement that changes nothing survives."""
     same = "with m.If(k == last):"
     assert kill_rtl(monkeypatch, control, same, same) is None
-    same = "m.d.comb += refused.eq(~wr_ok | self.busy"
+    same = "may_write.eq(bus.write & ~self.busy"
     assert kill_busy(monkeypatch, decoder_state, same, same) is None
     same = "read_first = Signal()"
     assert kill_formal(monkeypatch, bus, same, same, tmp_path) is None
