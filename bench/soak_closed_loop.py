@@ -392,7 +392,10 @@ class Soak:
         for name, t in self.agent.templates.items():
             j = int(np.argmax(np.abs(t.actor.w)))
             d = {"max_abs_w_end": float(abs(t.actor.w[j])), "neuron": j,
-                 "w": float(t.actor.w[j]), "v": float(t.critic.v[j])}
+                 "w": float(t.actor.w[j]), "v": float(t.critic.v[j]),
+                 # weights held at the actor's limit (actor_limit; 0: none)
+                 "at_limit": int(np.sum(np.abs(t.actor.w) >= t.actor.limit))
+                 if t.actor.limit else 0}
             if len(half) >= 3:
                 x = np.array([st for st, _ in half], dtype=float)
                 y = np.array([mw[name] for _, mw in half])
@@ -585,7 +588,8 @@ def print_report(parts):
             if d.get("max_abs_w_end", 0) > p.get("w_bound", math.inf) / 10:
                 print(f"{p['part']}: actor drift: {mod} max|w| {d['max_abs_w_end']:.1f} at neuron "
                       f"{d['neuron']} (w {d['w']:.1f}, v {d['v']:.3f}), slope over the second "
-                      f"half {d.get('slope_per_100k_steps', float('nan')):+.1f} per 100k steps")
+                      f"half {d.get('slope_per_100k_steps', float('nan')):+.1f} per 100k steps, "
+                      f"{d.get('at_limit', 0)} weight(s) at the actor limit")
         for key in ("first_nonfinite", "first_out_of_range", "first_bound_exceeded"):
             if p.get(key):
                 print(f"{p['part']}: {key.replace('_', ' ')}: {p[key]}")

@@ -12,6 +12,11 @@ learned (LEARNING-NOTES pitfall 4): with exploration off the template still adds
 tiny tie-breaking noise. The trace is credited the step after the action (pitfall 1):
 ``learn`` uses e_hat(t), which holds y(t-1) U(t-1), before ``update_trace`` adds
 y(t) U(t).
+
+Beyond the paper, a weight is held within +-``limit`` (0: no limit, eq. 11 as
+written). Eq. (11) has no decay: in the million-step soak one weight, whose action
+was already saturated, grew linearly to 4,458 (docs/soak.md); the default limit of
+1,000 is reached by no other weight there (docs/firmware.md, "Actor weight limit").
 """
 
 import numpy as np
@@ -34,13 +39,16 @@ class Actor:
         alpha_a of eq. (11).
     delta : float
         Decay of the eligibility trace.
+    limit : float
+        Every weight stays within [-limit, limit] after eq. (11); 0: no limit.
     """
 
-    def __init__(self, neurons, rate, delta):
+    def __init__(self, neurons, rate, delta, limit=0.0):
         self.w = np.zeros(neurons)
         self.trace = np.zeros(neurons)
         self.rate = float(rate)
         self.delta = float(delta)
+        self.limit = float(limit)
 
     def activation(self, active):
         """sum_i w_i U_i, the argument of f in eq. (10) without the noise."""
@@ -55,6 +63,8 @@ class Actor:
         """Eq. (11): every weight along its eligibility."""
         if r_hat:
             self.w += (self.rate * r_hat) * self.trace
+            if self.limit:
+                np.clip(self.w, -self.limit, self.limit, out=self.w)
 
     def update_trace(self, active, y):
         """The eligibility update of eq. (11) with the action just taken."""

@@ -102,6 +102,8 @@ class Learner:
     tie_noise : float
         Standard deviation of the noise when exploration is off: only breaks
         sign(0) ties of untrained neurons (LEARNING-NOTES pitfall 4).
+    actor_limit : float
+        Actor weights stay within +-this after eq. (11) (beyond the paper); 0: no limit.
     """
 
     beta: float = 0.1
@@ -111,6 +113,7 @@ class Learner:
     delta: float = 0.5
     noise: float = 1.0
     tie_noise: float = 1e-6
+    actor_limit: float = 1000.0
 
 
 #: Keys of a [learning] or [modules.NAME] table: name -> (section of the module
@@ -124,6 +127,7 @@ LEARNING_KEYS = {
     "delta": ("learner", "delta", "unit"),
     "noise": ("learner", "noise", "nonneg"),
     "tie_noise": ("learner", "tie_noise", "nonneg"),
+    "actor_limit": ("learner", "actor_limit", "nonneg"),
     # ARM decoder registers
     "t_ini": ("arm", "t_ini", "float"),
     "t_min": ("arm", "t_min", "float"),
@@ -143,7 +147,7 @@ MODULE_ONLY_KEYS = ("ranges", "lfsr_seed")
 
 _DEFAULT_LEARNING = {
     "beta": 0.1, "lambda": 0.8, "discount": 0.5, "actor_rate": 10.0, "delta": 0.5,
-    "noise": 1.0, "tie_noise": 1e-6,
+    "noise": 1.0, "tie_noise": 1e-6, "actor_limit": 1000.0,
     "t_ini": 0.15, "t_min": 0.05, "pr_min": 0.9, "arm_alpha": 0.5,
     "arm_gamma": 1 / 128, "arm_eta": 1 / 128, "prune_at": 0,
     "neurons": 128, "width": 8, "lanes": 1, "centre_frac": 8,
@@ -229,7 +233,8 @@ class AgentConfig:
                            f"(normalised L1 units), not {arm.t_ini}, {arm.t_min}")
         learner = Learner(beta=keys["beta"], lam=keys["lambda"], discount=keys["discount"],
                           actor_rate=keys["actor_rate"], delta=keys["delta"],
-                          noise=keys["noise"], tie_noise=keys["tie_noise"])
+                          noise=keys["noise"], tie_noise=keys["tie_noise"],
+                          actor_limit=keys["actor_limit"])
         return ModuleConfig(name, shape, arm, learner, ranges)
 
     def with_module(self, name, **keys):

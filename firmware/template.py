@@ -264,7 +264,7 @@ class PrimitiveTemplate:
         n = config.shape.neurons
         lc = config.learner
         self.critic = Critic(n, lc.beta, lc.lam, lc.discount)
-        self.actor = Actor(n, lc.actor_rate, lc.delta)
+        self.actor = Actor(n, lc.actor_rate, lc.delta, lc.actor_limit)
         self.noise = lc.noise
         self.tie_noise = lc.tie_noise
         self.used = 0

@@ -74,19 +74,29 @@ def _busy_after_clear(m, busy):
     return (phase == 2) & busy
 
 
-def _free_decoder(m, params):
-    """A :class:`~.decoder.DecoderCore` in ``m`` behind a free requester that holds each
-    request (address, direction, data, strobes) until ``ack``, ``start`` free; returns
-    ``(dut, held)`` (``held``: a request is waiting). The caller assumes the reset."""
-    from .decoder import DecoderCore
-    m.submodules.dut = dut = DecoderCore(params)
-    bus = dut.bus
-    for port in (bus.valid, bus.write, bus.addr, bus.wdata, bus.wstrb, dut.start):
-        m.d.comb += port.eq(AnySeq(port.shape()))
-    held, steady = _held(m, bus.valid, bus.ack,
-                         [bus.write, bus.addr, bus.wdata, bus.wstrb], "req")
+def _requester(m, ack):
+    """A free register-bus requester, as a dict of the values to drive a bus with
+    (:data:`~.bus.RegisterBusSignature`), each request held with its address, direction,
+    data and strobes until ``ack``. Also returns ``held`` (a request is waiting)."""
+    from .decoder import ADDR_WIDTH
+    req = {"valid": AnySeq(1), "write": AnySeq(1), "addr": AnySeq(ADDR_WIDTH),
+           "wdata": AnySeq(32), "wstrb": AnySeq(4)}
+    held, steady = _held(m, req["valid"], ack,
+                         [req[n] for n in ("write", "addr", "wdata", "wstrb")], "req")
     with m.If(~ResetSignal() & held):
         m.d.comb += Assume(steady)
+    return req, held
+
+
+def _free_decoder(m, params):
+    """A :class:`~.decoder.DecoderCore` in ``m`` behind a free requester
+    (:func:`_requester`), ``start`` free; returns ``(dut, held)`` (``held``: a request
+    is waiting). The caller assumes the reset."""
+    from .decoder import DecoderCore
+    m.submodules.dut = dut = DecoderCore(params)
+    req, held = _requester(m, dut.bus.ack)
+    m.d.comb += [getattr(dut.bus, n).eq(v) for n, v in req.items()]
+    m.d.comb += dut.start.eq(AnySeq(1))
     return dut, held
 
 
@@ -327,16 +337,24 @@ class DecoderProperties(wiring.Component):
     - RESULT.COUNT read after that decode is u less the pruned neuron, or 1 when it
       created one (u = 0);
     - H bounds every valid word the engine writes: after a decode, each lies in a word
-      below the engine's ``rows``.
+      below the engine's ``rows``;
+    - the active list agrees with RESULT: each neuron the engine appends is below N and
+      appended once, COUNT of them in a decode; with ``active_list`` (the default),
+      also what ACTIVE reads after the decode while DONE: those neurons, in order, then
+      0xFFFF (reading the list back makes each step several times dearer for the
+      solver: ``tests/hdl/test_formal.py`` checks it to depth 36, the rest to 44).
 
     Covered: a decode that creates a neuron and one that updates (DONE, nothing
     created); with ``deep_covers``, also one with two active neurons and a prune (a
-    third decode: depth 42 with boolector, docs/verification.md).
+    third decode: depth 42 with boolector, docs/verification.md); with ``full_cover``,
+    a decode that finds the memory full (STATUS.FULL: N = 2, depth 40).
     """
 
-    def __init__(self, params, *, deep_covers=False):
+    def __init__(self, params, *, deep_covers=False, full_cover=False, active_list=True):
         self.params = params
         self.deep_covers = deep_covers
+        self.full_cover = full_cover
+        self.active_list = active_list
         super().__init__({})
 
     def elaborate(self, platform):
@@ -396,16 +414,39 @@ class DecoderProperties(wiring.Component):
         # RESULT.COUNT of the last decode (none since: a decode or a clear ends this).
         last = Signal()
         want = Signal(range(p.neurons + 1))
+        want_now = Signal.like(want)                 # in the finish cycle
+        m.d.comb += want_now.eq(Mux(u_all == 0, 1, u_all - (pruned_here | eng.set_pruned)))
         with m.If(eng.finish):
-            m.d.sync += [last.eq(1),
-                         want.eq(Mux(u_all == 0, 1, u_all - (pruned_here | eng.set_pruned)))]
+            m.d.sync += [last.eq(1), want.eq(want_now)]
         with m.Elif(begins | eng.clearing):
             m.d.sync += last.eq(0)
         asked_last = Signal()                        # the read was asked after it
+        asked_done = Signal()                        # ... and while not BUSY (DONE)
         with m.If(new):
-            m.d.sync += asked_last.eq(last)
+            m.d.sync += [asked_last.eq(last), asked_done.eq(last & ~dut.busy)]
         with m.If(read & asked_last & (addr == result.offset)):
             m.d.comb += Assert(f(result, "COUNT") == want)
+        # The active list: the neurons the engine appends in a decode (each below N,
+        # none twice, as many as RESULT.COUNT), read back from ACTIVE after it while
+        # DONE (it is defined only then, docs/arm-decoder.md), in order, 0xFFFF past
+        # COUNT.
+        listed = Array(Signal(p.index_bits, name=f"listed{j}") for j in range(p.neurons))
+        appended = Signal(range(p.neurons + 2))
+        with m.If(begins):
+            m.d.sync += appended.eq(0)
+        with m.Elif(eng.append):
+            m.d.sync += [appended.eq(appended + 1), listed[appended].eq(eng.append_idx)]
+            m.d.comb += Assert((appended < p.neurons) & (eng.append_idx < p.neurons))
+            for j in range(p.neurons):
+                with m.If(j < appended):
+                    m.d.comb += Assert(listed[j] != eng.append_idx)
+        with m.If(~rst & eng.finish):
+            m.d.comb += Assert(appended + eng.append == want_now)
+        for k in range(p.active_words if self.active_list else 0):
+            with m.If(read & asked_done & (addr == OFF_ACTIVE + 4 * k)):
+                for h, half in enumerate((bus.rdata[:16], bus.rdata[16:])):
+                    j = 2 * k + h
+                    m.d.comb += Assert(half == Mux(j < want, listed[j], INDEX_NONE))
         # H bounds the valid words the engine writes.
         reach = Signal(range(p.depth + 1))           # words up to the highest valid write
         with m.If(eng.clearing):
@@ -434,6 +475,8 @@ class DecoderProperties(wiring.Component):
                 Cover(read & asked_last & (addr == result.offset) & (f(result, "COUNT") >= 2)),
                 Cover(read & (addr == status.offset) & f(status, "PRUNED")),
             ]
+        if self.full_cover:
+            m.d.comb += Cover(read & (addr == status.offset) & f(status, "FULL"))
         return m
 
 
@@ -474,12 +517,7 @@ class BusyWriteProperties(wiring.Component):
         start = AnySeq(1)
         m.d.comb += [a.start.eq(start), b.start.eq(start)]
         # One requester: a request is held until the first state acknowledges it.
-        req = {n: AnySeq(len(getattr(a.bus, n))) for n in ("valid", "write", "addr",
-                                                           "wdata", "wstrb")}
-        held, steady = _held(m, req["valid"], a.bus.ack,
-                             [req[n] for n in ("write", "addr", "wdata", "wstrb")], "req")
-        with m.If(~rst & held):
-            m.d.comb += Assume(steady)
+        req, held = _requester(m, a.bus.ack)
         # Withhold from b a write that a sees while BUSY, until a acknowledges it.
         withhold = AnySeq(1)
         withheld = Signal()
@@ -600,15 +638,11 @@ class CollisionProperties(wiring.Component):
         m.submodules.b = b = DecoderCore(self.params, collision_probe=probe)
         rst = ResetSignal()
         m.d.comb += Assume(rst == Initial())
-        for port in ("valid", "write", "addr", "wdata", "wstrb"):
-            x = AnySeq(len(getattr(a.bus, port)))
-            m.d.comb += [getattr(a.bus, port).eq(x), getattr(b.bus, port).eq(x)]
+        req, held = _requester(m, a.bus.ack)
+        for n, v in req.items():
+            m.d.comb += [getattr(a.bus, n).eq(v), getattr(b.bus, n).eq(v)]
         start = AnySeq(1)
         m.d.comb += [a.start.eq(start), b.start.eq(start)]
-        held, steady = _held(m, a.bus.valid, a.bus.ack,
-                             [a.bus.write, a.bus.addr, a.bus.wdata, a.bus.wstrb], "req")
-        with m.If(~rst & held):
-            m.d.comb += Assume(steady)
         # start is not raised during a request, as in the coprocessor, where START is a
         # request of its own (DecoderState's contract; else a table commit could store
         # into a decode)

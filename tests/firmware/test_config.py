@@ -47,6 +47,7 @@ actor_rate = 5
 delta = 0.6
 noise = 0.5
 tie_noise = 0.001
+actor_limit = 50
 t_ini = 0.2
 t_min = 0.04
 pr_min = 0.8
@@ -72,8 +73,8 @@ ranges = [[-60, 60], [-40, 40]]
     assert mc.arm.pr_min == 0.8 and mc.arm.alpha == 0.25 and mc.arm.gamma == 0.0625
     assert mc.arm.eta == 0.03125 and mc.arm.prune_at == 3
     lc = mc.learner
-    assert (lc.beta, lc.lam, lc.discount, lc.actor_rate, lc.delta, lc.noise, lc.tie_noise) == \
-        (0.2, 0.3, 0.4, 5.0, 0.6, 0.5, 0.001)
+    assert (lc.beta, lc.lam, lc.discount, lc.actor_rate, lc.delta, lc.noise, lc.tie_noise,
+            lc.actor_limit) == (0.2, 0.3, 0.4, 5.0, 0.6, 0.5, 0.001, 50.0)
     other = cfg.module("cruise", 2, ((0, 660), (0, 660)), 3)
     assert other.shape.neurons == 64
     assert set(LEARNING_KEYS) <= set(t.split(" =")[0] for t in text.split("\n"))

@@ -82,6 +82,20 @@ def test_a_created_or_pruned_neuron_starts_from_nothing():
     assert t.critic.v[1] == 0.0 and t.actor.w[1] == 0.0
 
 
+def test_actor_weights_stay_within_the_limit_and_zero_means_none():
+    """Eq. (11) moves w by alpha_a r_hat e_hat; the limit clips after it, 0 leaves it."""
+    from firmware.actor import Actor
+    held, free = Actor(3, 10.0, 0.5, limit=25.0), Actor(3, 10.0, 0.5, limit=0.0)
+    for a in (held, free):
+        a.update_trace([0, 2], 1.0)              # e_hat = (0.5, 0, 0.5)
+        for _ in range(8):
+            a.learn(1.0)                         # +5 a step on neurons 0 and 2
+        a.learn(-0.4)                            # -2
+    assert free.w.tolist() == [38.0, 0.0, 38.0]
+    assert held.w.tolist() == [23.0, 0.0, 23.0]  # 25 reached at step 5, then -2
+    assert AgentConfig().module("cruise", 2, ((0, 660), (0, 660))).learner.actor_limit == 1000
+
+
 def test_sign_zero_is_broken_by_tie_noise_even_without_exploration():
     """Pitfall 4: w = 0 and no noise would give y = 0 forever."""
     t = template(ALWAYS_PUNISH, [result([0], created=0)] + [result([0])] * 50)

@@ -27,10 +27,19 @@ SMALL = DecoderParams(neurons=4, dims=1, width=4, lanes=1, centre_frac=0)
 
 
 def test_decoder_bounded(tmp_path):
-    """44 cycles from reset (~40 s with boolector; z3 takes 6 minutes at 32): the clear
+    """44 cycles from reset (~90 s with boolector; z3 takes 6 minutes at 32): the clear
     after reset, a decode that creates and one that updates, the third decode's
-    prune (the covers below)."""
-    summary = check(DecoderProperties(SMALL), "bmc", depth=44, workdir=tmp_path,
+    prune (the covers below); the ACTIVE reads below."""
+    summary = check(DecoderProperties(SMALL, active_list=False), "bmc", depth=44,
+                    workdir=tmp_path, solver="boolector")
+    print(summary)
+    assert "DONE (PASS" in summary
+
+
+def test_decoder_active_list_reads_back(tmp_path):
+    """With the ACTIVE reads (~60 s at depth 36: the lists of a create and an update;
+    each step costs several times more with them, 44 took 4-7 minutes)."""
+    summary = check(DecoderProperties(SMALL), "bmc", depth=36, workdir=tmp_path,
                     solver="boolector")
     print(summary)
     assert "DONE (PASS" in summary
@@ -42,6 +51,15 @@ def test_decoder_covers(tmp_path):
                     workdir=tmp_path, solver="boolector")
     print(summary)
     assert "DONE (PASS" in summary and summary.count("reached cover statement") == 4
+
+
+def test_decoder_covers_a_full_memory(tmp_path):
+    """N = 2 (TINY, below): create (step 14), FULL (24), update (27), prune (36), two
+    active neurons (39) (~85 s with the other core busy)."""
+    summary = check(DecoderProperties(TINY, deep_covers=True, full_cover=True), "cover",
+                    depth=40, workdir=tmp_path, solver="boolector")
+    print(summary)
+    assert "DONE (PASS" in summary and summary.count("reached cover statement") == 5
 
 
 @pytest.mark.parametrize("mode,depth", [("bmc", 10), ("cover", 12)])

@@ -9,7 +9,7 @@ applied while the design is elaborated. Killers:
 ``busy``    a write to each writable register during a decode (SLVERR, nothing changes)
 ``formal``  the AXI4-Lite slave's properties (``hdl.properties``), proven by SymbiYosys
 ``decoder-formal``  the decoder's properties (``DecoderProperties``: the exact cycle
-            count, RESULT.COUNT, H), bounded model check with boolector
+            count, RESULT.COUNT, H, the active list), bounded model check with boolector
 ``cocotb``  the directed cases and a random stream on the Verilog under Icarus
 
 ``docs/verification.md`` lists the catalogue with its killers.
@@ -121,6 +121,9 @@ MUTANTS = {
     "created_row_not_counted": ("high-water mark", decoder_state,
         "m.d.sync += rows.eq(eng.rows_new)", "m.d.sync += rows.eq(eng.rows_new - 1)",
         "decoder-formal"),
+    "active_past_count_not_none": ("active list", decoder_state,
+        "act_hi = Mux((kword << 1) + 1 < count, act_hi, INDEX_NONE)",
+        "act_hi = Mux((kword << 1) + 1 <= count, act_hi, INDEX_NONE)", "decoder-formal"),
     "update_walk_one_cycle_short": ("control FSM", control,
         "last.eq(self.updates + (UPDATE_LATENCY - 2))",
         "last.eq(self.updates + (UPDATE_LATENCY - 3))", "decoder-formal"),
