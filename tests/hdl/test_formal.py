@@ -24,12 +24,14 @@ def test_axi_lite_slave(mode, tmp_path):
 #: A decoder small enough for the solver: a decode takes at most
 #: decode_cycles(SMALL, 4) = 2 + 4 + 5 + 1 + 4 + 7 = 23 cycles.
 SMALL = DecoderParams(neurons=4, dims=1, width=4, lanes=1, centre_frac=0)
+#: The smallest table (N = 2): the collision harness, and the cover of a full memory.
+TINY = DecoderParams(neurons=2, dims=1, width=4, lanes=1, centre_frac=0)
 
 
 def test_decoder_bounded(tmp_path):
     """44 cycles from reset (~90 s with boolector; z3 takes 6 minutes at 32): the clear
     after reset, a decode that creates and one that updates, the third decode's
-    prune (the covers below); the ACTIVE reads below."""
+    prune (the covers below); the ACTIVE read-back is the next test."""
     summary = check(DecoderProperties(SMALL, active_list=False), "bmc", depth=44,
                     workdir=tmp_path, solver="boolector")
     print(summary)
@@ -54,7 +56,7 @@ def test_decoder_covers(tmp_path):
 
 
 def test_decoder_covers_a_full_memory(tmp_path):
-    """N = 2 (TINY, below): create (step 14), FULL (24), update (27), prune (36), two
+    """N = 2 (TINY): create (step 14), FULL (24), update (27), prune (36), two
     active neurons (39) (~85 s with the other core busy)."""
     summary = check(DecoderProperties(TINY, deep_covers=True, full_cover=True), "cover",
                     depth=40, workdir=tmp_path, solver="boolector")
@@ -92,8 +94,8 @@ def test_a_reset_from_any_state_leaves_the_reset_values(mode, depth, tmp_path):
 # 13 of it, boolector seconds (docs/verification.md). BMC depth 16 (~20 s; 20 takes
 # ~140 s) holds the clear after reset, a table commit and a first decode; the covers
 # reach a collision in an updating decode at step 32.
-TINY = DecoderParams(neurons=2, dims=1, width=4, lanes=1, centre_frac=0)
 TINY_L2 = DecoderParams(neurons=4, dims=1, width=4, lanes=2, centre_frac=0)
+
 
 
 @pytest.mark.parametrize("params,mode,depth", [(TINY, "bmc", 16), (TINY, "cover", 34),
