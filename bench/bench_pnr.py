@@ -4,7 +4,11 @@ L = 1, 2, 4, 8 lanes, and of L = 1 over several seeds (how much Fmax moves with 
 placement alone). Each run is ``hdl.pnr.place_and_route`` on the exact text of
 ``mba verilog --top coprocessor --lanes L`` (a few minutes each on one core).
 
-    .venv/bin/python bench/bench_pnr.py [--lanes 1 2 4 8] [--seeds 1 2 3] [--json OUT]
+    .venv/bin/python bench/bench_pnr.py [--lanes 1 2 4 8] [--seeds 1 2 3]
+        [--time-limit MIN] [--json OUT]
+
+A run whose nextpnr has not finished after ``--time-limit`` minutes (default 40) is
+stopped and recorded as not routed (``"routed": false``), and the bench goes on.
 
 Figures: docs/fpga.md, section 9.
 """
@@ -17,19 +21,26 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from hdl.contract.errors import MbaError  # noqa: E402
 from hdl.contract.params import DecoderParams  # noqa: E402
 from hdl.coprocessor import DEFAULT_DECODERS  # noqa: E402
 from hdl.pnr import ECP5_GOAL_MHZ, decode_figures, place_and_route, tool_versions  # noqa: E402
 from hdl.verilog import coprocessor_verilog  # noqa: E402
 
 
-def one(lanes, seed):
+def one(lanes, seed, time_limit):
     p = DecoderParams(lanes=lanes)
     text = coprocessor_verilog([p] * DEFAULT_DECODERS, name="mba_coprocessor")
     t = time.time()
-    rep = place_and_route(text, "mba_coprocessor", freq_mhz=ECP5_GOAL_MHZ, seed=seed)
+    try:
+        rep = place_and_route(text, "mba_coprocessor", freq_mhz=ECP5_GOAL_MHZ, seed=seed,
+                              timeout_min=time_limit)
+    except MbaError as e:
+        return {"lanes": lanes, "seed": seed, "routed": False, "error": str(e),
+                "wall_s": round(time.time() - t, 1)}
     rep["wall_s"] = round(time.time() - t, 1)
     rep["lanes"] = lanes
+    rep["routed"] = True
     rep["decode"] = decode_figures(p, rep["fmax_mhz"])
     return rep
 
@@ -39,24 +50,34 @@ def main(argv=None):
     ap.add_argument("--lanes", type=int, nargs="+", default=[1, 2, 4, 8])
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3],
                     help="seeds for L = 1 (the other L: seed 1)")
+    ap.add_argument("--time-limit", type=float, default=40.0, metavar="MIN",
+                    help="stop a run's nextpnr after MIN minutes (default 40)")
     ap.add_argument("--json", metavar="OUT", help="write every report here")
     args = ap.parse_args(argv)
     print("tools:", tool_versions())
     runs = []
     for lanes in args.lanes:
         for seed in (args.seeds if lanes == 1 else [1]):
-            rep = one(lanes, seed)
+            rep = one(lanes, seed, args.time_limit)
             runs.append(rep)
-            d, cp = rep["decode"], rep["critical_path"]
-            print(f"L={lanes} seed={seed}: {rep['luts']} LUT4 ({100 * rep['use']['luts']:.1f}%), "
-                  f"{rep['ffs']} FF, {rep['ramb16']} DP16KD, {rep['mult18x18']} MULT18X18D, "
-                  f"Fmax {rep['fmax_mhz']:.2f} MHz; decode {d['cycles']} cycles = {d['ns']} ns "
-                  f"({d['per_second']:,}/s); path {cp['delay_ns']} ns, "
-                  f"{rep['logic_levels']} levels, {cp['from']} -> {cp['to']} "
-                  f"[{rep['wall_s']} s]", flush=True)
+            if not rep["routed"]:
+                print(f"L={lanes} seed={seed}: not routed: {rep['error']} "
+                      f"[{rep['wall_s']} s]", flush=True)
+            else:
+                _print(rep)
             if args.json:                # after each run: a long one may be stopped
                 Path(args.json).write_text(json.dumps(runs, indent=1) + "\n")
     return 0
+
+
+def _print(rep):
+    d, cp = rep["decode"], rep["critical_path"]
+    print(f"L={rep['lanes']} seed={rep['seed']}: {rep['luts']} LUT4 "
+          f"({100 * rep['use']['luts']:.1f}%), {rep['ffs']} FF, {rep['ramb16']} DP16KD, "
+          f"{rep['mult18x18']} MULT18X18D, Fmax {rep['fmax_mhz']:.2f} MHz; decode "
+          f"{d['cycles']} cycles = {d['ns']} ns ({d['per_second']:,}/s); path "
+          f"{cp['delay_ns']} ns, {rep['logic_levels']} levels, {cp['from']} -> {cp['to']} "
+          f"[{rep['wall_s']} s]", flush=True)
 
 
 if __name__ == "__main__":

@@ -60,6 +60,9 @@ def register(sub):
                    help="ulx3s: the clock nextpnr works towards (default 100)")
     p.add_argument("--seed", type=int, default=None, metavar="S",
                    help="ulx3s: nextpnr's placement seed (default 1)")
+    p.add_argument("--time-limit", type=float, default=None, metavar="MIN",
+                   help="ulx3s: stop nextpnr after MIN minutes (default: none; its router "
+                        "takes 2 to over 40 min on the default coprocessor)")
     add_decoder_options(p)
     p.add_argument("--widelut", action="store_true",
                    help="let yosys map wide functions onto MUXF5-8 (larger on yosys 0.70)")
@@ -195,8 +198,10 @@ def _synth(args):
         raise MbaError(f"unknown platform {args.platform!r} for synth: choose one of "
                        f"{', '.join(SYNTH_PLATFORMS)}")
     ecp5 = args.platform == "ulx3s"
-    if not ecp5 and (args.freq is not None or args.seed is not None):
-        raise MbaError("--freq and --seed apply to --platform ulx3s only (place and route)")
+    if not ecp5 and (args.freq is not None or args.seed is not None
+                     or args.time_limit is not None):
+        raise MbaError("--freq, --seed and --time-limit apply to --platform ulx3s only "
+                       "(place and route)")
     if ecp5 and (args.widelut or args.netlist):
         raise MbaError("--widelut and --netlist apply to --platform xc2v2000 only")
     params = params_from_args(args)
@@ -249,7 +254,8 @@ def _place_and_route(args, top, text, name, decoders, params):
         check_overwrite(args.json, SYNTH_REPORT, force=args.force, option="--json")
     report = place_and_route(text, name,
                              freq_mhz=ECP5_GOAL_MHZ if args.freq is None else args.freq,
-                             seed=1 if args.seed is None else args.seed)
+                             seed=1 if args.seed is None else args.seed,
+                             timeout_min=args.time_limit)
     report["decoders"] = [p.to_dict() for p in decoders]
     if getattr(args, "agent_name", None) is not None:
         report["agent"] = args.agent_name

@@ -406,9 +406,11 @@ def build_plan(platform_name, out_dir, *, decoders=None, learning=None,
 def _overrides(platform_name, name):
     if platform_name != "ulx3s":
         return {}
-    # a fixed seed, nextpnr's machine-readable report beside its log, and yosys's cell
-    # counts as JSON
-    return {"nextpnr_opts": f"--seed {BUILD_SEED} --report {name}.report.json",
+    from .pnr import PLACER_OPTS
+    # the flow's placer options, a fixed seed, nextpnr's machine-readable report beside
+    # its log, and yosys's cell counts as JSON
+    return {"nextpnr_opts": f"{' '.join(PLACER_OPTS)} --seed {BUILD_SEED} "
+                            f"--report {name}.report.json",
             "script_after_synth": f"tee -q -o {name}.stat.json stat -json"}
 
 

@@ -42,10 +42,15 @@ def tool_command(name):
     return found
 
 
-def run_tool(cmd, cwd, what, *, env=None, tail=1):
+def run_tool(cmd, cwd, what, *, env=None, tail=1, timeout_s=None):
     """Run ``cmd`` in ``cwd``; if it fails, one MbaError: ``what`` failed, and the last
-    ``tail`` lines it printed (its error output last)."""
-    proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True)
+    ``tail`` lines it printed (its error output last). With ``timeout_s``, a run that has
+    not finished after that many seconds is stopped, with one MbaError saying so."""
+    try:
+        proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True,
+                              timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        raise MbaError(f"{what} had not finished after {timeout_s:g} s and was stopped") from None
     if proc.returncode:
         lines = [ln for ln in (proc.stdout + proc.stderr).splitlines() if ln.strip()]
         raise MbaError(f"{what} failed: {' '.join(ln.strip() for ln in lines[-tail:])}")

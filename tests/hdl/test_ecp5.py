@@ -49,7 +49,8 @@ def test_the_ulx3s_plan_reads_the_verilog_and_pins_the_board(tmp_path):
         assert f'LOCATE COMP "{port}" SITE "{site}";' in lpf
     assert 'FREQUENCY PORT "clk25_0__io" 25000000' in lpf
     script = (tmp_path / "build_mba_top.sh").read_text()
-    assert "--seed 1 --report mba_top.report.json" in script and "--85k" in script
+    assert ("--placer-heap-timingweight 40 --seed 1 --report mba_top.report.json" in script
+            and "--85k" in script)
 
 
 def test_a_small_coprocessor_builds_to_a_bitstream_that_meets_the_board_clock(tmp_path, capsys):
@@ -94,6 +95,8 @@ def test_synth_on_the_ulx3s_places_and_routes_with_the_xc2v_reports_fields(tmp_p
                 "device", "use", "critical_path", "decoders"):
         assert key in rep
     assert rep["top"] == "arm_decoder" and rep["seed"] == 1 and rep["constraint_mhz"] == 100
+    # the placer weighted for timing, as for the board's build
+    assert "--placer-heap-timingweight 40 --freq 100 --seed 1" in rep["flow"]
     assert 10 < rep["fmax_mhz"] < 400
     cp = rep["critical_path"]
     assert cp["delay_ns"] == pytest.approx(1e3 / rep["fmax_mhz"], rel=0.1)
@@ -107,8 +110,10 @@ def test_synth_on_the_ulx3s_places_and_routes_with_the_xc2v_reports_fields(tmp_p
 @pytest.mark.parametrize("argv,message", [
     (["synth", "--platform", "ulx3s", "--widelut"], "--widelut and --netlist apply to "
                                                     "--platform xc2v2000 only"),
-    (["synth", "--seed", "2"], "--freq and --seed apply to --platform ulx3s only (place and "
-                               "route)"),
+    (["synth", "--seed", "2"], "--freq, --seed and --time-limit apply to --platform ulx3s "
+                               "only (place and route)"),
+    (["synth", "--platform", "ulx3s", "--time-limit", "0"], "the nextpnr time limit must be a "
+                                                            "number of minutes > 0, not 0.0"),
     (["synth", "--platform", "atlys"], "unknown platform 'atlys' for synth: choose one of "
                                        "xc2v2000, ulx3s"),
     (["synth", "--platform", "ulx3s", "--freq", "0"], "the clock constraint must be "
@@ -119,3 +124,14 @@ def test_bad_place_and_route_options_are_one_line(argv, message, tmp_path, capsy
     assert main(argv + SMALL) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [f"mba: error: {message}"]
+
+
+def test_a_place_and_route_over_its_time_limit_is_stopped_with_one_line(tmp_path, capsys):
+    # yosys runs (a few seconds for N = 16); nextpnr is stopped after 0.6 s, before it
+    # has placed anything, and nothing is written
+    out = tmp_path / "rep.json"
+    assert main(["synth", "--platform", "ulx3s", "--time-limit", "0.01", "--json", str(out)]
+                + SMALL) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["mba: error: nextpnr-ecp5 had not finished after 0.6 s and was stopped"]
+    assert not out.exists()
