@@ -39,8 +39,8 @@ ECP5_GOAL_MHZ = 100.0
 #: nextpnr's placer, weighted for timing: the HeAP placer's timing weight 40 (nextpnr's
 #: default is 10). At 10 the default coprocessor's placements are estimated at 66-71 MHz
 #: and route to 96-97 MHz in 19-35 minutes, if at all; at 40 they are estimated at 83-88
-#: MHz and routed at 101.95-104.03 MHz on seeds 1-3 in 2-18 minutes, seed 4 not within
-#: 40 (docs/fpga.md, section 9, "The placer weighted for timing").
+#: MHz and routed at 101.95-104.03 MHz on seeds 1-3 in 2-18 minutes, 99.96 on seed 5,
+#: seed 4 not within 40 (docs/fpga.md, section 9, "The placer weighted for timing").
 PLACER_OPTS = ("--placer-heap-timingweight", "40")
 
 
