@@ -4,7 +4,7 @@ the same coprocessor design beside them (the limit), each the median of three ru
 (amaranth: one). The last column is that limit as steps per second: the raw
 decoding rate over the cycles a step takes, what the simulator alone allows with no
 firmware, world or bus model at all. The simulators run each Verilog rewrite
-(``hdl.verilog.REWRITES``: ``exact``, ``proven``, and on Icarus ``gated``), so that the
+(``hdl.flow.verilog.REWRITES``: ``exact``, ``proven``, and on Icarus ``gated``), so that the
 gain of each is measured. Prints its figures; docs/results.md records them.
 
     python bench/bench_cosim.py [--steps 300]
@@ -17,7 +17,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from hdl.verilog import write_coprocessor_verilog
+from hdl.flow.verilog import write_coprocessor_verilog
 from sim.cosim import runner
 from sim.loop import agent_shapes
 from sim.loop import agent_config

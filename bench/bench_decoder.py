@@ -13,7 +13,7 @@ import numpy as np
 from hdl.contract.model import ArmDecoderModel, decode_cycles
 from hdl.contract.params import DecoderParams, LearningParams
 from firmware.driver import ArmDecoderDriver, Neuron
-from hdl.sim_backend import AmaranthBus
+from sim.cosim.amaranth_backend import AmaranthBus
 
 
 def latency(neurons, lanes, full=True):

@@ -18,8 +18,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from hdl.contract.model import decode_cycles          # noqa: E402
 from hdl.contract.params import DecoderParams         # noqa: E402
-from hdl.synth import GOAL, XC2V2000, synthesise  # noqa: E402
-from hdl.verilog import coprocessor_verilog, decoder_verilog  # noqa: E402
+from hdl.flow.synth import GOAL, XC2V2000, synthesise  # noqa: E402
+from hdl.flow.verilog import coprocessor_verilog, decoder_verilog  # noqa: E402
 
 NS = (32, 128, 512)
 LS = (1, 2, 4, 8)

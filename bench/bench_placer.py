@@ -1,7 +1,7 @@
 """nextpnr's placement alone, for several placer timing weights and seeds: the Fmax
 nextpnr estimates after placing the default coprocessor (5 decoders, N = 128, n = 2,
 W = 8, L = 1) on the ULX3S's ECP5-85F, before routing. The flow's weight
-(``hdl.pnr.PLACER_OPTS``) was chosen from these figures; the routed Fmax of each
+(``hdl.flow.pnr.PLACER_OPTS``) was chosen from these figures; the routed Fmax of each
 choice is ``mba synth --platform ulx3s --top coprocessor --seed S`` (docs/fpga.md,
 section 9). yosys runs once (~20 s); each placement about a minute on one core.
 
@@ -20,10 +20,10 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from hdl.contract.params import DecoderParams  # noqa: E402
-from hdl.coprocessor import DEFAULT_DECODERS  # noqa: E402
-from hdl.pnr import ECP5_GOAL_MHZ, nextpnr_command, synth_ecp5, tool_versions  # noqa: E402
-from hdl.tools import run_tool  # noqa: E402
-from hdl.verilog import coprocessor_verilog  # noqa: E402
+from hdl.rtl.coprocessor import DEFAULT_DECODERS  # noqa: E402
+from hdl.flow.pnr import ECP5_GOAL_MHZ, nextpnr_command, synth_ecp5, tool_versions  # noqa: E402
+from hdl.flow.tools import run_tool  # noqa: E402
+from hdl.flow.verilog import coprocessor_verilog  # noqa: E402
 
 #: nextpnr's log line of a clock's Fmax (after placement: its estimate)
 FMAX_LINE = re.compile(r"Max frequency for clock '[^']*': ([0-9.]+) MHz")

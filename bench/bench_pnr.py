@@ -1,7 +1,7 @@
 """Place and route on the ULX3S's ECP5-85F (speed 6): Fmax, critical path, resources
 and decode time of the default coprocessor (5 decoders, N = 128, n = 2, W = 8) for
 L = 1, 2, 4, 8 lanes, and of L = 1 over several seeds (how much Fmax moves with the
-placement alone). Each run is ``hdl.pnr.place_and_route`` on the exact text of
+placement alone). Each run is ``hdl.flow.pnr.place_and_route`` on the exact text of
 ``mba verilog --top coprocessor --lanes L`` (a few minutes each on one core).
 
     .venv/bin/python bench/bench_pnr.py [--lanes 1 2 4 8] [--seeds 1 2 3]
@@ -23,9 +23,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from hdl.contract.errors import MbaError  # noqa: E402
 from hdl.contract.params import DecoderParams  # noqa: E402
-from hdl.coprocessor import DEFAULT_DECODERS  # noqa: E402
-from hdl.pnr import ECP5_GOAL_MHZ, decode_figures, place_and_route, tool_versions  # noqa: E402
-from hdl.verilog import coprocessor_verilog  # noqa: E402
+from hdl.rtl.coprocessor import DEFAULT_DECODERS  # noqa: E402
+from hdl.flow.pnr import ECP5_GOAL_MHZ, decode_figures, place_and_route, tool_versions  # noqa: E402
+from hdl.flow.verilog import coprocessor_verilog  # noqa: E402
 
 
 def one(lanes, seed, time_limit):

@@ -1,5 +1,5 @@
 """Deeper bounded checks of the table's collisions than ``make test`` affords
-(``hdl.properties.CollisionProperties`` / ``CoprocessorCollisionProperties``, with
+(``hdl.formal.CollisionProperties`` / ``CoprocessorCollisionProperties``, with
 boolector): prints the depth, the time and SymbiYosys's verdict.
 
     .venv/bin/python bench/prove_collisions.py --depth 16 [--lanes 1] [--neurons 2]
@@ -18,7 +18,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from hdl.contract.errors import MbaError  # noqa: E402
 from hdl.contract.params import DecoderParams  # noqa: E402
-from hdl.properties import (CollisionProperties, CoprocessorCollisionProperties,  # noqa: E402
+from hdl.formal import (CollisionProperties, CoprocessorCollisionProperties,  # noqa: E402
                             check)
 
 

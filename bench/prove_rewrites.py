@@ -1,7 +1,7 @@
 """Prove the simulators' ``proven`` Verilog equivalent to ``mba verilog``'s for the
 designs the closed loop and ``mba decode`` simulate: the default five-decoder
 coprocessor and the default decoder (yosys ``equiv_make`` / ``equiv_struct`` /
-``equiv_simple`` / ``equiv_status -assert``, :func:`hdl.verilog.prove_equivalent`).
+``equiv_simple`` / ``equiv_status -assert``, :func:`hdl.flow.verilog.prove_equivalent`).
 CI proves smaller designs (``tests/hdl/test_equivalence.py``); these take minutes.
 
     python bench/prove_rewrites.py
@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 from hdl.contract.params import DecoderParams
-from hdl.verilog import coprocessor_verilog, decoder_verilog, prove_equivalent, simulation_verilog
+from hdl.flow.verilog import coprocessor_verilog, decoder_verilog, prove_equivalent, simulation_verilog
 from sim.loop import agent_shapes
 
 DESIGNS = {

@@ -468,7 +468,7 @@ def fresh_model_agent(seed):
 def run_verilator(expected, expected_state, args, log):
     """Part 2: ``expected``'s episodes in one cocotb simulation; its summary dict."""
     from firmware.config import AgentConfig
-    from hdl.verilog import write_coprocessor_verilog
+    from hdl.flow.verilog import write_coprocessor_verilog
     from sim.cosim import runner
     from sim.loop import agent_shapes
     shapes = agent_shapes(AgentConfig().with_seed(args.seed))

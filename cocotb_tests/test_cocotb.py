@@ -15,7 +15,7 @@ import pytest
 
 from hdl.contract.params import DecoderParams
 from sim.cosim import runner
-from hdl.tools import verilator_env
+from hdl.flow.tools import verilator_env
 from sim.cli import main
 
 HERE = Path(__file__).resolve().parent

@@ -55,7 +55,7 @@ BUILTIN_AGENTS = {"mba": BUILTIN_DIR / "mba.toml"}
 #: The mixers a composition may name (eqs. 16 and 19: two children).
 MIXERS = {"pair": 2}
 #: Most modules of an agent: the coprocessor's decoder windows below its global one
-#: (``hdl.coprocessor.MAX_DECODERS``; a test holds the two equal).
+#: (``hdl.rtl.coprocessor.MAX_DECODERS``; a test holds the two equal).
 MAX_MODULES = 15
 
 _TOP = ("agent", "module")

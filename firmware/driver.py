@@ -14,7 +14,7 @@ The driver knows the hardware only through the register map
   (result None).
 
 The golden model (:class:`hdl.contract.model.ArmDecoderModel`), the Amaranth simulator
-(:class:`hdl.sim_backend.AmaranthBus`) and the cocotb backends are such buses, so
+(:class:`sim.cosim.amaranth_backend.AmaranthBus`) and the cocotb backends are such buses, so
 the firmware runs unchanged on each.
 """
 

@@ -1,6 +1,6 @@
 """The ``mba`` command: one entry point, one subcommand per job.
 
-Subcommands live with the work they do: ``hdl.cli`` (``verilog``, ``synth``,
+Subcommands live with the work they do: ``hdl.flow.cli`` (``verilog``, ``synth``,
 ``build``, ``regmap``), ``sim.cosim.cli`` (``decode``, ``demo``) and this module,
 the top of the house (``scenarios``, ``world``, ``train``, ``run``). Every user error
 (:class:`hdl.contract.errors.MbaError` from the decoder, the firmware and the
@@ -15,7 +15,7 @@ import json
 import sys
 from pathlib import Path
 
-from hdl import cli as hdl_cli
+from hdl.flow import cli as hdl_cli
 from hdl.contract.bridge import DEFAULT_BAUD
 from hdl.contract.errors import MbaError
 from hdl.contract.fileio import (FORCE_HELP, GIF, PICTURE, PNG, WAVES, check_output_dir,

@@ -49,7 +49,7 @@ def run(scenario, backend="model", *, seed=0, checkpoint=None, config=None, agen
 
     ``agent``: the declaration (a built-in name, a file or a Declaration; default the
     checkpoint's, else the paper's). ``rewrite``: the Verilog the cocotb backends
-    simulate (:data:`hdl.verilog.REWRITES`; the default, ``proven``, is equivalent to
+    simulate (:data:`hdl.flow.verilog.REWRITES`; the default, ``proven``, is equivalent to
     ``mba verilog``'s by a yosys proof). ``port`` and ``baud``: the board's serial port
     (a device, or any URL of ``serial.serial_for_url``) and bit rate (default
     :data:`~hdl.contract.bridge.DEFAULT_BAUD`) for ``backend="serial"``.

@@ -1,4 +1,4 @@
-"""The UART register bridge's protocol (the board top of :mod:`hdl.platform`) and
+"""The UART register bridge's protocol (the board top of :mod:`hdl.rtl.bridge`) and
 :class:`SerialBus`, the firmware driver's register bus over it. No Amaranth: a host
 talks to a board with this alone.
 
@@ -28,7 +28,7 @@ CMD_READ = ord("R")
 COMMAND_TIMEOUT = 1 << 16
 #: The coprocessor's global STATUS register (:data:`~.regmap.GLOBAL_REGISTERS`).
 GLOBAL_STATUS = GLOBAL_ADDR["STATUS"]
-#: The board top's bit rate unless it is built for another (``hdl.platform.BoardTop``).
+#: The board top's bit rate unless it is built for another (``hdl.rtl.board.BoardTop``).
 DEFAULT_BAUD = 115200
 
 

@@ -24,7 +24,7 @@ __all__ = ["Field", "Register", "RegisterMap", "register_map", "WINDOW_BYTES", "
 
 #: Bytes of one decoder's register window.
 WINDOW_BYTES = 0x1000
-#: Base of the coprocessor's global window (its last 4 KiB, ``hdl.coprocessor``).
+#: Base of the coprocessor's global window (its last 4 KiB, ``hdl.rtl.coprocessor``).
 GLOBAL_BASE = 0xF000
 #: Contents of the coprocessor's global ID register: ASCII "MBA1".
 COPRO_ID = 0x4D424131

@@ -1,7 +1,7 @@
 """Decoder backends by name: each is a register bus that the firmware's driver uses.
 
 ``model``      the bit-exact golden model (:mod:`hdl.contract.model`)
-``amaranth``   the RTL in Amaranth's simulator (:mod:`hdl.sim_backend`)
+``amaranth``   the RTL in Amaranth's simulator (:mod:`sim.cosim.amaranth_backend`)
 ``icarus``     the generated Verilog under cocotb and Icarus (:mod:`sim.cosim`)
 ``verilator``  the generated Verilog under cocotb and Verilator
 ``serial``     a board on a serial port: its coprocessor behind the UART bridge
@@ -70,7 +70,7 @@ def open_bus(name, params, *, learning=None, waves=None, decoder=None):
         from hdl.contract.model import ArmDecoderModel
         return ArmDecoderModel(params, learning=learning)
     if name == "amaranth":
-        from hdl.sim_backend import AmaranthBus
+        from sim.cosim.amaranth_backend import AmaranthBus
         return AmaranthBus(params, learning=learning, vcd=waves)
     if name in ("icarus", "verilator"):
         raise MbaError(f"backend {name!r} runs inside a cocotb simulation, not in this process")

@@ -1,5 +1,5 @@
 """A simulated board on a pseudo-terminal: the board top's RTL
-(:class:`hdl.platform.BridgeTop`) under cocotb, its UART pins wired to a pty, so that
+(:class:`hdl.rtl.bridge.BridgeTop`) under cocotb, its UART pins wired to a pty, so that
 ``mba run --backend serial --port /dev/pts/N`` (pyserial's own ``serial.Serial`` on
 the pty's device) talks to it as to a board on a cable.
 

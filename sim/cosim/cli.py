@@ -132,7 +132,7 @@ def _demo(args):
         print(f"{backend:9s} {len(rows)} decodes in {dt:6.2f} s, {used} neurons, "
               f"sha256 {digests[backend][:16]}")
     atomic_write_text(out / "state.json", table_json(params, learning, table, regs))
-    from hdl.verilog import write_verilog
+    from hdl.flow.verilog import write_verilog
     write_verilog(out / "arm_decoder.v", params, learning)
     same = len(set(digests.values())) == 1
     print(f"model and RTL outputs {'byte-identical' if same else 'DIFFER'}; "

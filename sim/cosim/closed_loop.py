@@ -10,7 +10,7 @@ the simulator a decode), at the decoders' bases
 k * 0x1000 (:func:`sim.loop.run_with_agent` does the rest and writes the outputs).
 
 With ``uart_divisor`` the simulated top is the board's instead
-(:class:`hdl.platform.BridgeTop`, the same RTL as on the board but for its clock
+(:class:`hdl.rtl.bridge.BridgeTop`, the same RTL as on the board but for its clock
 cycles a bit): the firmware reaches it through the host's
 :class:`~hdl.contract.bridge.SerialBus` over cocotbext-uart's models on its ``rx``
 and ``tx`` pins (:class:`~.testbench.UartStream`), after the checks a board gets
@@ -25,22 +25,8 @@ from pathlib import Path
 
 JOB_ENV = "MBA_RUN_JOB"
 TOPLEVEL = "mba_coprocessor"
-#: The top module of the board top's Verilog (:func:`bridge_verilog`).
+#: The top module of the board top's Verilog (:func:`hdl.flow.verilog.bridge_verilog`).
 BRIDGE_TOPLEVEL = "mba_bridge"
-
-
-def bridge_verilog(decoders, learning=None, *, divisor, name=BRIDGE_TOPLEVEL):
-    """Plain Verilog-2005 of the board top (:class:`hdl.platform.BridgeTop`: the
-    coprocessor of ``decoders`` behind the UART bridge, ``divisor`` clock cycles a bit).
-
-    Ports: ``clk``, ``rst``, ``rx``, ``tx``, ``led``, ``busy``. It is here, not in
-    :mod:`hdl.verilog`, because the RTL's layers keep ``hdl.verilog`` and
-    ``hdl.platform`` apart (``pyproject.toml``).
-    """
-    from hdl.platform import BridgeTop
-    from hdl.verilog import top_verilog
-    return top_verilog(BridgeTop(divisor=divisor, decoders=decoders, learning=learning),
-                       name=name)
 
 
 def build_name(shapes, uart_divisor=None):
@@ -60,7 +46,7 @@ def build_top(sim, shapes, *, build_root, waves=False, rewrite="proven", uart_di
     the HDL): its AXI4-Lite port, or the board top with ``uart_divisor`` clock cycles a
     UART bit."""
     from hdl.contract.fileio import atomic_write_text
-    from hdl.verilog import write_coprocessor_verilog
+    from hdl.flow.verilog import bridge_verilog, write_coprocessor_verilog
     from . import runner
     if uart_divisor is None:
         top = TOPLEVEL

@@ -23,7 +23,7 @@ def run_decode(backend, params, learning, rows, ranges, *, waves=None, build_dir
                rewrite="proven"):
     """Decode ``rows`` on a fresh decoder of ``backend``: (output text, table, registers).
 
-    ``rewrite``: the simulators' Verilog (:data:`hdl.verilog.REWRITES`)."""
+    ``rewrite``: the simulators' Verilog (:data:`hdl.flow.verilog.REWRITES`)."""
     if backend in ("icarus", "verilator"):
         return run_job(backend, params, learning, rows, ranges, waves=waves,
                        build_dir=build_dir, rewrite=rewrite)

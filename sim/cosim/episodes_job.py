@@ -41,7 +41,7 @@ def run_episodes(sim, checkpoint, episodes, *, build_root=None, rewrite="proven"
     """
     from firmware.checkpoint import save_checkpoint
     from hdl.contract.errors import MbaError
-    from hdl.verilog import write_coprocessor_verilog
+    from hdl.flow.verilog import write_coprocessor_verilog
     from ..loop import agent_shapes
     from . import runner
     if checkpoint.declaration is None:

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from hdl.contract.params import DecoderParams
 from hdl.contract.errors import MbaError
-from hdl.tools import verilator_env
+from hdl.flow.tools import verilator_env
 
 __all__ = ["SIMULATORS", "Build", "shape_id", "build", "run", "PARAMS_ENV", "CLOCK_ENV",
            "clock_wrapper", "add_sim_verilog_option", "uart_baud"]
@@ -98,7 +98,7 @@ class Build:
         self.runner, self.sim, self.params = runner, sim, params
         self.build_dir, self.toplevel = build_dir, toplevel
         self.hdl_clock = hdl_clock
-        #: Which Verilog was simulated (:data:`hdl.verilog.REWRITES`).
+        #: Which Verilog was simulated (:data:`hdl.flow.verilog.REWRITES`).
         self.rewrite = rewrite
         #: SHA-256 of the generator's Verilog, before any rewrite.
         self.generated_sha256 = generated_sha256
@@ -148,12 +148,12 @@ def build(params, sim="icarus", *, build_root=None, waves=False, verilog_fn=None
     ``verilog_fn(path)`` writes other Verilog (a coprocessor) instead; ``name`` then
     names its build directory. ``hdl_clock``: simulate ``toplevel`` inside
     :func:`clock_wrapper` (top ``<toplevel>_clocked``), whose clock runs without Python.
-    ``rewrite`` (:data:`hdl.verilog.REWRITES`): ``exact`` simulates the generated file
+    ``rewrite`` (:data:`hdl.flow.verilog.REWRITES`): ``exact`` simulates the generated file
     byte for byte (what ``mba verilog`` writes); ``proven`` and ``gated`` the faster
     rewrites, for runs that are checked against the golden model anyway.
     """
     from hdl.contract.fileio import atomic_write_text
-    from hdl.verilog import REWRITES, simulation_verilog, write_verilog
+    from hdl.flow.verilog import REWRITES, simulation_verilog, write_verilog
     if rewrite not in REWRITES:
         raise MbaError(f"unknown Verilog rewrite {rewrite!r}; allowed: {', '.join(REWRITES)}")
     if rewrite == "gated" and sim != "icarus":

@@ -18,7 +18,7 @@ The two managers have the same coroutine interface (``read``, ``write``,
 The firmware runs in a greenlet (:func:`run_sync`): each register access switches to
 the simulator's coroutine, which performs it and switches back, with no thread hop.
 
-The board top (:class:`hdl.platform.BridgeTop`: the coprocessor behind the UART
+The board top (:class:`hdl.rtl.bridge.BridgeTop`: the coprocessor behind the UART
 bridge) has no AXI4-Lite port: :class:`UartStream` is a byte stream on its ``rx`` and
 ``tx`` pins (cocotbext-uart's models), under the host's own
 :class:`~hdl.contract.bridge.SerialBus`, as a board's serial port would be.
@@ -81,7 +81,7 @@ async def run_firmware(dut, body, *, uart_divisor=None):
     through :class:`RegisterManager`), then run ``body(bus)`` through :func:`run_sync`
     with ``bus`` a :class:`BlockingBus`, and return its result.
 
-    ``uart_divisor``: the top is the board's (:class:`hdl.platform.BridgeTop`, that
+    ``uart_divisor``: the top is the board's (:class:`hdl.rtl.bridge.BridgeTop`, that
     many clock cycles a UART bit), and ``bus`` the host's
     :class:`~hdl.contract.bridge.SerialBus` over a :class:`UartStream` on its pins
     (counting its accesses as :class:`BlockingBus` does).

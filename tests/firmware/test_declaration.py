@@ -319,5 +319,5 @@ def test_a_task_the_agent_cannot_run_is_one_line(tmp_path, capsys):
 
 def test_the_module_limit_is_the_coprocessors():
     from firmware.declaration import MAX_MODULES
-    from hdl.coprocessor import MAX_DECODERS
+    from hdl.rtl.coprocessor import MAX_DECODERS
     assert MAX_MODULES == MAX_DECODERS

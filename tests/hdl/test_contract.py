@@ -24,5 +24,5 @@ def test_importing_the_contract_loads_no_amaranth():
 
 def test_the_rtl_does_load_amaranth():
     # The check above can fail: importing an RTL block shows up in sys.modules.
-    mods = loaded_by("import hdl.decoder")
-    assert "amaranth" in mods and "hdl.decoder" in mods
+    mods = loaded_by("import hdl.rtl.decoder")
+    assert "amaranth" in mods and "hdl.rtl.decoder" in mods

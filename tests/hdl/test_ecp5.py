@@ -9,19 +9,19 @@ import re
 import pytest
 
 from sim.cli import main
-from hdl.cli import build_kinds
+from hdl.flow.cli import build_kinds
 from hdl.contract.errors import MbaError
 from hdl.contract.fileio import check_output_dir
 from hdl.contract.params import DecoderParams
-from hdl.memory import NeuronMemory
-from hdl.platform import build_plan
-from hdl.verilog import coprocessor_verilog, decoder_verilog
+from hdl.rtl.memory import NeuronMemory
+from hdl.flow.build import build_plan
+from hdl.flow.verilog import coprocessor_verilog, decoder_verilog
 
 SMALL = ["--neurons", "16"]
 
 
 def test_every_neuron_table_bank_lets_collisions_be_undefined():
-    # what makes the table portable to the DP16KD (hdl/memory.py), on every shape
+    # what makes the table portable to the DP16KD (hdl/rtl/memory.py), on every shape
     for p in (DecoderParams(), DecoderParams(neurons=16, lanes=4)):
         text = decoder_verilog(p)
         banks = re.findall(r"\(\* no_rw_check = 1 \*\)\n(?:  \(\* ram_style = \"block\" \*\)\n)?"

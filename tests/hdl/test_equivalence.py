@@ -1,5 +1,5 @@
 """The simulators' ``proven`` Verilog is the circuit ``mba verilog`` writes: yosys
-proves each rewrite equivalent to the original netlist (``hdl.verilog.prove_equivalent``),
+proves each rewrite equivalent to the original netlist (``hdl.flow.verilog.prove_equivalent``),
 for a decoder and for a coprocessor of two decoders of different shapes (lanes 1
 and 2, one and two inputs: the shared-engine and the multi-lane paths).
 The default five-decoder coprocessor of the closed loop is proven by
@@ -9,7 +9,7 @@ import pytest
 
 from hdl.contract.errors import MbaError
 from hdl.contract.params import DecoderParams
-from hdl.verilog import coprocessor_verilog, decoder_verilog, prove_equivalent, simulation_verilog
+from hdl.flow.verilog import coprocessor_verilog, decoder_verilog, prove_equivalent, simulation_verilog
 
 DESIGNS = {
     "decoder-N8-n1-L1": lambda: (decoder_verilog(DecoderParams(neurons=8, dims=1)),

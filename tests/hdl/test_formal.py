@@ -1,11 +1,11 @@
-"""Formal properties of the RTL (``hdl/properties.py``), checked by SymbiYosys with z3
+"""Formal properties of the RTL (``hdl/formal/``), checked by SymbiYosys with z3
 (boolector for the decoder and collision harnesses, where z3 takes minutes):
 proven by k-induction, and every cover reached (so that the proof is not vacuous)."""
 
 import pytest
 
 from hdl.contract.params import DecoderParams
-from hdl.properties import (AxiLiteSlaveProperties, BusyWriteProperties,
+from hdl.formal import (AxiLiteSlaveProperties, BusyWriteProperties,
                             CollisionProperties, CoprocessorCollisionProperties,
                             DecoderProperties, ResetProperties, check)
 
@@ -101,7 +101,7 @@ TINY_L2 = DecoderParams(neurons=4, dims=1, width=4, lanes=2, centre_frac=0)
 @pytest.mark.parametrize("params,mode,depth", [(TINY, "bmc", 16), (TINY, "cover", 34),
                                                (TINY_L2, "bmc", 11)])
 def test_a_read_that_collides_with_a_write_is_never_used(params, mode, depth, tmp_path):
-    """What makes ``no_rw_check`` on the table's banks sound (hdl/memory.py): a decoder
+    """What makes ``no_rw_check`` on the table's banks sound (hdl/rtl/memory.py): a decoder
     whose colliding reads return arbitrary values answers as one whose reads do not."""
     summary = check(CollisionProperties(params, deep_covers=mode == "cover"), mode,
                     depth=depth, workdir=tmp_path, solver="boolector")

@@ -14,13 +14,13 @@ from hdl.contract.model import OKAY, SLVERR, ArmDecoderModel
 from hdl.contract.params import DecoderParams, LearningParams
 from sim.cosim.decoder_cases import cluster_stream
 from firmware.driver import ArmDecoderDriver
-from hdl.coprocessor import COPRO_ID, GLOBAL_BASE, Coprocessor, decoder_base
-from hdl.memory import BLOCK_RAM_FROM
+from hdl.rtl.coprocessor import COPRO_ID, GLOBAL_BASE, Coprocessor, decoder_base
+from hdl.rtl.memory import BLOCK_RAM_FROM
 from hdl.contract.bridge import SerialBus
-from hdl.platform import BridgeTop
-from hdl.sim_backend import AmaranthBus
-from hdl.synth import GOAL, XC2V2000, lut_levels, synthesise
-from hdl.verilog import coprocessor_verilog, decoder_verilog
+from hdl.rtl.bridge import BridgeTop
+from sim.cosim.amaranth_backend import AmaranthBus
+from hdl.flow.synth import GOAL, XC2V2000, lut_levels, synthesise
+from hdl.flow.verilog import coprocessor_verilog, decoder_verilog
 
 PA = DecoderParams(neurons=16, dims=2, lanes=1)
 PB = DecoderParams(neurons=8, dims=3, width=6, lanes=2, centre_frac=4)
@@ -349,7 +349,7 @@ def test_cli_errors_are_one_clear_line(argv, message, tmp_path, capsys):
 
 
 def test_the_hard_block_floor_counts_one_engine_per_shape():
-    from hdl.synth import hard_block_floor
+    from hdl.flow.synth import hard_block_floor
     big = DecoderParams(dims=8)                       # 162-bit words: 5 RAMB16 each
     assert hard_block_floor([big] * 8) == (64, 40)
     assert hard_block_floor([big] * 8, shared_engine=True) == (8, 40)

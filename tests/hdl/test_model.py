@@ -74,8 +74,8 @@ def test_invalid_learning_parameters():
 
 
 def test_hdl_components_validate_their_parameters():
-    from hdl.decoder import ArmDecoder
-    from hdl.distance import ManhattanDistance
+    from hdl.rtl.decoder import ArmDecoder
+    from hdl.rtl.distance import ManhattanDistance
     with pytest.raises(TypeError, match="params must be a DecoderParams, not 'x'"):
         ArmDecoder("x")
     with pytest.raises(TypeError, match="dims must be a positive integer, not 0"):

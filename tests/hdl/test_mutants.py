@@ -7,7 +7,7 @@ applied while the design is elaborated. Killers:
 ``rtl``     the directed cases and a seeded random stream (``sim.cosim.decoder_cases``)
             on the RTL in Amaranth's simulator, in lockstep with the golden model
 ``busy``    a write to each writable register during a decode (SLVERR, nothing changes)
-``formal``  the AXI4-Lite slave's properties (``hdl.properties``), proven by SymbiYosys
+``formal``  the AXI4-Lite slave's properties (``hdl.formal``), proven by SymbiYosys
 ``decoder-formal``  the decoder's properties (``DecoderProperties``: the exact cycle
             count, RESULT.COUNT, H, the active list), bounded model check with boolector
 ``cocotb``  the directed cases and a random stream on the Verilog under Icarus
@@ -22,14 +22,14 @@ from pathlib import Path
 
 import pytest
 
-from hdl import (bus, centre_update, control, decoder_state, distance, neuron_unit,
-                 normaliser, pruning, threshold_update)
+from hdl.rtl import (bus, centre_update, control, decoder_state, distance, neuron_unit,
+                     normaliser, pruning, threshold_update)
 from hdl.contract.errors import MbaError
 from hdl.contract.model import ArmDecoderModel, SLVERR
 from hdl.contract.params import DecoderParams, LearningParams
 from hdl.contract.regmap import register_map
-from hdl.properties import AxiLiteSlaveProperties, DecoderProperties, check
-from hdl.sim_backend import AmaranthBus
+from hdl.formal import AxiLiteSlaveProperties, DecoderProperties, check
+from sim.cosim.amaranth_backend import AmaranthBus
 from firmware.driver import ArmDecoderDriver
 from sim.cosim.decoder_cases import DIRECTED, random_stream
 from sim.cosim.lockstep import Lockstep
@@ -224,7 +224,7 @@ def kill_decoder_formal(monkeypatch, module, old, new, tmp_path):
 
 
 def kill_cocotb(monkeypatch, module, old, new, tmp_path):
-    from hdl.verilog import write_verilog
+    from hdl.flow.verilog import write_verilog
     from sim.cosim import runner
     with mutated(monkeypatch, module, old, new):
         built = runner.build(PARAMS, "icarus", build_root=tmp_path,

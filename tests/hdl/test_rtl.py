@@ -10,7 +10,7 @@ from hdl.contract.model import ArmDecoderModel, OKAY, SLVERR
 from hdl.contract.params import DecoderParams, LearningParams
 from hdl.contract.regmap import register_map
 from firmware.driver import ArmDecoderDriver
-from hdl.sim_backend import AmaranthBus
+from sim.cosim.amaranth_backend import AmaranthBus
 from sim.cosim.decoder_cases import DIRECTED, cluster_stream, random_stream
 from sim.cosim.lockstep import Lockstep
 
@@ -159,7 +159,7 @@ def test_a_design_that_never_becomes_idle_is_an_error_not_a_hang():
     from amaranth import Module
     from amaranth.lib import wiring
     from amaranth.lib.wiring import In, Out
-    from hdl.bus import AxiLiteSignature
+    from hdl.rtl.bus import AxiLiteSignature
     from hdl.contract.errors import MbaError
 
     class Stuck(wiring.Component):

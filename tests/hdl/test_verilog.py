@@ -10,7 +10,7 @@ import pytest
 from sim.cli import main
 from hdl.contract.params import DecoderParams
 from hdl.contract.regmap import register_map
-from hdl.tools import run_yosys, verilator_env
+from hdl.flow.tools import run_yosys, verilator_env
 
 ROOT = Path(__file__).resolve().parents[2]
 SHAPES = [dict(), dict(neurons=32, dims=3, lanes=4, width=6, centre_frac=4),
@@ -83,7 +83,7 @@ def test_docs_hold_the_register_map_that_mba_regmap_prints(capsys):
 def test_merged_clocked_processes_keep_every_statement(verilog, tmp_path):
     """The simulators' Verilog (sim.cosim.runner) is Amaranth's with the one-assignment
     clocked processes of each module merged: the same statements, fewer processes."""
-    from hdl.verilog import merge_clocked_assignments
+    from hdl.flow.verilog import merge_clocked_assignments
     text = verilog.read_text()
     merged = merge_clocked_assignments(text)
 
@@ -105,7 +105,7 @@ def test_merged_clocked_processes_keep_every_statement(verilog, tmp_path):
 def test_simulation_verilog_keeps_every_statement(verilog, tmp_path):
     """The simulators' Verilog also drives each wire that Amaranth assigns part by part
     from one process of the same part assignments (a reg): nothing else changes."""
-    from hdl.verilog import merge_clocked_assignments, simulation_verilog
+    from hdl.flow.verilog import merge_clocked_assignments, simulation_verilog
     text = merge_clocked_assignments(verilog.read_text())
     sim = simulation_verilog(verilog.read_text())
 
@@ -132,7 +132,7 @@ def test_gated_clocked_processes_for_icarus(verilog, tmp_path):
     """For Icarus each merged clocked process assigns only after one of its right-hand
     sides changed: the same assignments, behind one flag per module and clock that a
     process sensitive to exactly those right-hand sides sets."""
-    from hdl.verilog import (merge_clocked_assignments, procedural_part_assignments,
+    from hdl.flow.verilog import (merge_clocked_assignments, procedural_part_assignments,
                                  simulation_verilog)
     text = verilog.read_text()
     plain = merge_clocked_assignments(text)

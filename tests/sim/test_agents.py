@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from hdl.tools import verilator_env
+from hdl.flow.tools import verilator_env
 from sim.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -67,7 +67,7 @@ def test_verilog_of_an_agent_has_a_decoder_per_module_in_its_shape(tmp_path, cap
             "L=1 F_C=8)") in said
     from firmware.declaration import load_declaration
     from hdl.contract.params import DecoderParams
-    from hdl.verilog import coprocessor_verilog
+    from hdl.flow.verilog import coprocessor_verilog
     shapes = [DecoderParams(neurons=32) if m.name == "travel" else DecoderParams()
               for m in load_declaration(agent).modules]
     assert out.read_text() == coprocessor_verilog(shapes, name="mba_coprocessor")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sim.cli import main
-from hdl.tools import verilator_env
+from hdl.flow.tools import verilator_env
 
 
 @pytest.fixture(scope="module")

@@ -30,7 +30,7 @@ def _decode_input(t):
 def _fake_synthesise(monkeypatch):
     """The synthesis itself is tested elsewhere (tests/hdl/test_fpga.py); here only
     where its outputs go, so yosys is replaced by a stub of the same outputs."""
-    import hdl.synth as synth
+    import hdl.flow.synth as synth
 
     def fake(text, top, *, widelut=False, workdir=None, keep=None):
         if keep is not None:

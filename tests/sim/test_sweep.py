@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from hdl.tools import verilator_env
+from hdl.flow.tools import verilator_env
 from sim.cli import main
 from sim.evaluate import evaluate_starts, records_csv, train_agent
 from sim.sweep import load_sweep, parse_sweep, run_sweep

@@ -7,11 +7,11 @@ import sys
 import tempfile
 from pathlib import Path
 
-from .contract.options import (add_decoder_options, add_learning_options,
+from ..contract.options import (add_decoder_options, add_learning_options,
                                learning_from_args, params_from_args)
-from .contract.bridge import DEFAULT_BAUD
-from .contract.errors import MbaError
-from .contract.fileio import (AMARANTH_GENERATED, FORCE_HELP, VERILOG, OutputKind,
+from ..contract.bridge import DEFAULT_BAUD
+from ..contract.errors import MbaError
+from ..contract.fileio import (AMARANTH_GENERATED, FORCE_HELP, VERILOG, OutputKind,
                               check_output_dir, check_overwrite, json_kind, magic_kind,
                               read_head)
 
@@ -19,7 +19,7 @@ TOPS = ("decoder", "coprocessor")
 #: ``mba synth --platform``: the xc2v2000 estimate, or place and route on the ULX3S's ECP5.
 SYNTH_PLATFORMS = ("xc2v2000", "ulx3s")
 
-#: What ``mba synth --json`` writes (:class:`hdl.synth.SynthReport`).
+#: What ``mba synth --json`` writes (:class:`hdl.flow.synth.SynthReport`).
 SYNTH_REPORT = json_kind("a synthesis report JSON (mba synth --json)", lambda d: isinstance(
     d, dict) and {"top", "flow", "cells", "luts", "ffs"} <= d.keys())
 #: What ``mba synth --netlist`` keeps: yosys's ``write_json`` netlist.
@@ -140,7 +140,7 @@ def _top(args):
 def _decoders(args, params):
     """The coprocessor's decoder shapes: an agent's (``mba ... --agent``, which sets
     ``args.agent_decoders`` above this package), else K copies of the shape given."""
-    from .coprocessor import DEFAULT_DECODERS, MAX_DECODERS
+    from ..rtl.coprocessor import DEFAULT_DECODERS, MAX_DECODERS
     if getattr(args, "agent_decoders", None) is not None:
         return list(args.agent_decoders)
     k = DEFAULT_DECODERS if args.decoders is None else args.decoders
@@ -190,7 +190,7 @@ def _verilog(args):
 def _synth(args):
     import json
 
-    from .contract.fileio import atomic_write_text
+    from ..contract.fileio import atomic_write_text
     from .synth import check_fits, synthesise
     from .verilog import coprocessor_verilog, decoder_verilog
     top = _top(args)
@@ -248,7 +248,7 @@ def _synth(args):
 def _place_and_route(args, top, text, name, decoders, params):
     import json
 
-    from .contract.fileio import atomic_write_text
+    from ..contract.fileio import atomic_write_text
     from .pnr import ECP5_GOAL_MHZ, decode_figures, place_and_route, tool_versions
     if args.json:
         check_overwrite(args.json, SYNTH_REPORT, force=args.force, option="--json")
@@ -275,7 +275,8 @@ def _place_and_route(args, top, text, name, decoders, params):
 
 
 def _build(args):
-    from .platform import BUILDABLE, PLATFORMS, build_plan
+    from .build import build_plan
+    from .platforms import BUILDABLE, PLATFORMS
     from .synth import check_fits
     if args.platform not in PLATFORMS:
         raise MbaError(f"unknown platform {args.platform!r}: choose one of {', '.join(PLATFORMS)}")
@@ -318,8 +319,8 @@ def _build(args):
 def _build_bitstream(args, tmp, decoders, learning):
     import json
 
-    from .contract.fileio import atomic_write_text
-    from .platform import build_bitstream
+    from ..contract.fileio import atomic_write_text
+    from .build import build_bitstream
     report = build_bitstream(args.platform, tmp, decoders=decoders, learning=learning,
                              baud=args.baud)
     report["decoders"] = [p.to_dict() for p in decoders]
@@ -332,6 +333,6 @@ def _build_bitstream(args, tmp, decoders, learning):
 
 
 def _regmap(args):
-    from .contract.regmap import register_map
+    from ..contract.regmap import register_map
     sys.stdout.write(register_map(params_from_args(args)).markdown())
     return 0

@@ -12,7 +12,7 @@ from amaranth import *
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-from .contract.params import PR_BITS, SHIFT_BITS
+from ..contract.params import PR_BITS, SHIFT_BITS
 
 __all__ = ["ThresholdUpdate", "decay", "delay", "shift_right"]
 

@@ -7,9 +7,10 @@ import subprocess
 import sys
 from pathlib import Path
 
-from .contract.errors import MbaError
+from ..contract.errors import MbaError
 
-__all__ = ["verilator_env", "run_yosys", "run_tool", "tool_command", "yosys_cells"]
+__all__ = ["verilator_env", "run_yosys", "run_tool", "find_tool", "tool_command",
+           "yosys_cells"]
 
 
 def verilator_env():
@@ -31,27 +32,33 @@ def verilator_env():
     return env
 
 
-def tool_command(name):
-    """The path of the yowasp tool ``name`` (beside this Python first, then on PATH)."""
+def find_tool(name):
+    """The path of the tool ``name`` (beside this Python first, then on PATH), or None."""
     exe = Path(sys.executable).with_name(name)
     if exe.exists():
         return str(exe)
-    found = shutil.which(name)
+    return shutil.which(name)
+
+
+def tool_command(name):
+    """The path of the tool ``name`` (:func:`find_tool`); MbaError when it is missing."""
+    found = find_tool(name)
     if not found:
         raise MbaError(f"{name} is not installed: run 'make install'")
     return found
 
 
-def run_tool(cmd, cwd, what, *, env=None, tail=1, timeout_s=None):
+def run_tool(cmd, cwd, what, *, env=None, tail=1, timeout_s=None, check=True):
     """Run ``cmd`` in ``cwd``; if it fails, one MbaError: ``what`` failed, and the last
     ``tail`` lines it printed (its error output last). With ``timeout_s``, a run that has
-    not finished after that many seconds is stopped, with one MbaError saying so."""
+    not finished after that many seconds is stopped, with one MbaError saying so. With
+    ``check=False`` a failed run is returned like any other, for the caller to read."""
     try:
         proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True,
                               timeout=timeout_s)
     except subprocess.TimeoutExpired:
         raise MbaError(f"{what} had not finished after {timeout_s:g} s and was stopped") from None
-    if proc.returncode:
+    if check and proc.returncode:
         lines = [ln for ln in (proc.stdout + proc.stderr).splitlines() if ln.strip()]
         raise MbaError(f"{what} failed: {' '.join(ln.strip() for ln in lines[-tail:])}")
     return proc

@@ -26,7 +26,7 @@ from amaranth.lib import wiring
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
 
-from .contract.params import (PR_BITS, PR_ONE, READ_LATENCY, SCAN_LATENCY, SHIFT_BITS,
+from ..contract.params import (PR_BITS, PR_ONE, READ_LATENCY, SCAN_LATENCY, SHIFT_BITS,
                               UPDATE_LATENCY, DecoderParams)
 from .centre_update import CentreUpdate
 from .control import Phase, counter_bits

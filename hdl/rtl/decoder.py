@@ -20,7 +20,7 @@ from amaranth.lib.wiring import In, Out
 from .bus import AxiLiteSignature, AxiLiteSlave
 from .decode_engine import DecodeEngine
 from .decoder_state import ADDR_WIDTH, DecoderState, check_params as _check, core_members
-from .contract.regmap import register_map
+from ..contract.regmap import register_map
 
 __all__ = ["ArmDecoder", "DecoderCore", "ADDR_WIDTH"]
 

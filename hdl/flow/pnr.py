@@ -24,7 +24,7 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-from .contract.errors import MbaError
+from ..contract.errors import MbaError
 from .tools import run_tool, run_yosys, tool_command, yosys_cells
 
 __all__ = ["ECP5_85F", "PLACER_OPTS", "PnrReport", "place_and_route", "synth_ecp5",
@@ -220,7 +220,7 @@ def logic_levels(path):
 def decode_figures(params, fmax_mhz, *, updated=1):
     """The decode time of a full table (H = N) at ``fmax_mhz``: cycles (the documented
     ``decode_cycles``), nanoseconds and decodes per second."""
-    from .contract.model import decode_cycles
+    from ..contract.model import decode_cycles
     cycles = decode_cycles(params, updated)
     ns = cycles * 1e3 / fmax_mhz
     return {"cycles": cycles, "updated": updated, "ns": round(ns, 1),

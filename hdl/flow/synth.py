@@ -26,7 +26,7 @@ import tempfile
 from collections import Counter
 from pathlib import Path
 
-from .contract.errors import MbaError
+from ..contract.errors import MbaError
 from .tools import run_yosys, yosys_cells
 
 __all__ = ["XC2V2000", "SynthReport", "synthesise", "yosys_script", "lut_levels",
@@ -302,7 +302,7 @@ def hard_block_floor(decoders, *, shared_engine=False):
     distinct shape), and, for tables marked for block RAM (N >= 128), the fewest RAMB16
     that hold each bank at a port width that reads a word per cycle.
     Returns ``(mult18x18, ramb16)``."""
-    from .memory import BLOCK_RAM_FROM
+    from ..rtl.memory import BLOCK_RAM_FROM
     ramb = 0
     engines = set(decoders) if shared_engine else decoders
     mult = sum(p.dims for p in engines)

@@ -23,10 +23,10 @@ from amaranth.lib import wiring
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
 
-from .contract.lfsr import lfsr_seed
-from .contract.params import (INDEX_NONE, NORM_FRAC, PR_BITS, RAW_BITS, SCALE_BITS,
+from ..contract.lfsr import lfsr_seed
+from ..contract.params import (INDEX_NONE, NORM_FRAC, PR_BITS, RAW_BITS, SCALE_BITS,
                               SHIFT_BITS, DecoderParams, LearningParams)
-from .contract.regmap import ID_VALUE, OFF_ACTIVE, WINDOW_BYTES, register_map
+from ..contract.regmap import ID_VALUE, OFF_ACTIVE, WINDOW_BYTES, register_map
 from .bus import RegisterBusSignature
 from .decode_engine import EngineSignature, cycle_bits
 from .memory import NeuronLayout, NeuronMemory

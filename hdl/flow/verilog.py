@@ -7,13 +7,15 @@ from pathlib import Path
 
 from amaranth.back import verilog
 
-from .contract.fileio import atomic_write_text
-from .coprocessor import Coprocessor
-from .decoder import ArmDecoder
+from ..contract.fileio import atomic_write_text
+from ..rtl.bridge import BridgeTop
+from ..rtl.coprocessor import Coprocessor
+from ..rtl.decoder import ArmDecoder
 
 __all__ = ["top_verilog", "decoder_verilog", "write_verilog", "coprocessor_verilog",
            "write_coprocessor_verilog", "merge_clocked_assignments",
-           "procedural_part_assignments", "simulation_verilog", "REWRITES", "prove_equivalent"]
+           "procedural_part_assignments", "simulation_verilog", "REWRITES", "prove_equivalent",
+           "bridge_verilog"]
 
 #: The Verilog a simulator may run: ``exact``, the file ``mba verilog`` writes (what the
 #: verification suites simulate); ``proven``, the same circuit rewritten so that an
@@ -176,6 +178,15 @@ def coprocessor_verilog(decoders=None, learning=None, *, name="mba_coprocessor")
 
 def write_coprocessor_verilog(path, decoders=None, learning=None, *, name="mba_coprocessor"):
     atomic_write_text(path, coprocessor_verilog(decoders, learning, name=name))
+
+
+def bridge_verilog(decoders, learning=None, *, divisor, name="mba_bridge"):
+    """Plain Verilog-2005 of the board top without its pins
+    (:class:`~hdl.rtl.bridge.BridgeTop`: the coprocessor of ``decoders`` behind the UART
+    bridge, ``divisor`` clock cycles a bit). Ports: ``clk``, ``rst``, ``rx``, ``tx``,
+    ``led``, ``busy``."""
+    return top_verilog(BridgeTop(divisor=divisor, decoders=decoders, learning=learning),
+                       name=name)
 
 
 def prove_equivalent(gold, gate, *, top, cwd):

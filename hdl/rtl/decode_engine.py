@@ -13,8 +13,8 @@ from amaranth import *
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-from .contract.model import decode_cycles
-from .contract.params import MUL_LATENCY, RAW_BITS, SCALE_BITS, DecoderParams
+from ..contract.model import decode_cycles
+from ..contract.params import MUL_LATENCY, RAW_BITS, SCALE_BITS, DecoderParams
 from .control import ControlUnit, Phase
 from .neuron_unit import NeuronUnit, shared_members
 from .normaliser import Normaliser

@@ -35,9 +35,9 @@ from amaranth import *
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-from .contract.params import DecoderParams, LearningParams
-from .contract.regmap import COPRO_ID, GLOBAL_BASE, GLOBAL_REGISTERS, WINDOW_BYTES
-from .contract.errors import MbaError
+from ..contract.params import DecoderParams, LearningParams
+from ..contract.regmap import COPRO_ID, GLOBAL_BASE, GLOBAL_REGISTERS, WINDOW_BYTES
+from ..contract.errors import MbaError
 from .bus import AxiLiteSignature, AxiLiteSlave
 from .decode_engine import DecodeEngine
 from .decoder import ADDR_WIDTH as DECODER_ADDR_WIDTH, DecoderCore

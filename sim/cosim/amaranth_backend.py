@@ -10,10 +10,10 @@ on the cocotb backends.
 from amaranth import ClockDomain, Module
 from amaranth.sim import Simulator
 
-from .contract.errors import MbaError
-from .contract.model import clear_cycles, decode_cycles
-from .contract.params import DecoderParams
-from .decoder import ArmDecoder
+from hdl.contract.errors import MbaError
+from hdl.contract.model import clear_cycles, decode_cycles
+from hdl.contract.params import DecoderParams
+from hdl.rtl.decoder import ArmDecoder
 
 __all__ = ["AmaranthBus"]
 

@@ -5,7 +5,7 @@ register bus (:data:`RegisterBusSignature`) and waits for its acknowledgement; o
 transaction is in flight at a time. When a write (address and data) and a read are
 both waiting, the one that was not served last goes first, so that neither channel
 starves the other: a request waits for at most one transaction of the other channel
-(``hdl/properties.py`` proves the bound). A request's ``err`` becomes SLVERR
+(``hdl/formal/bus.py`` proves the bound). A request's ``err`` becomes SLVERR
 (``resp = 0b10``).
 """
 

@@ -19,7 +19,7 @@ from amaranth import *
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-from .contract.params import DecoderParams
+from ..contract.params import DecoderParams
 from .decode_engine import EngineSignature
 
 __all__ = ["EngineSelector"]

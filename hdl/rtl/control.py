@@ -30,8 +30,8 @@ from amaranth import *
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-from .contract.model import pipeline_cycles
-from .contract.params import NORM_CYCLES, SCAN_LATENCY, UPDATE_LATENCY
+from ..contract.model import pipeline_cycles
+from ..contract.params import NORM_CYCLES, SCAN_LATENCY, UPDATE_LATENCY
 
 __all__ = ["Phase", "ControlUnit", "counter_bits"]
 

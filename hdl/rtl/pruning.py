@@ -10,8 +10,8 @@ from amaranth import *
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-from .contract.lfsr import LFSR_BITS, LFSR_RESET, LFSR_TAPS
-from .contract.params import PR_BITS
+from ..contract.lfsr import LFSR_BITS, LFSR_RESET, LFSR_TAPS
+from ..contract.params import PR_BITS
 
 __all__ = ["Pruning"]
 

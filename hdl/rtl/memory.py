@@ -18,7 +18,7 @@ from amaranth.lib import data, wiring
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
 
-from .contract.params import PR_BITS, READ_LATENCY, DecoderParams
+from ..contract.params import PR_BITS, READ_LATENCY, DecoderParams
 
 __all__ = ["NeuronLayout", "NeuronMemory", "BLOCK_RAM_FROM"]
 

@@ -12,7 +12,7 @@ from amaranth import *
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-from .contract.params import MUL_LATENCY, SHIFT_BITS
+from ..contract.params import MUL_LATENCY, SHIFT_BITS
 from .threshold_update import delay, shift_right
 
 __all__ = ["CentreUpdate"]

@@ -12,7 +12,7 @@ from amaranth import *
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-from .contract.params import NORM_FRAC, RAW_BITS, SCALE_BITS
+from ..contract.params import NORM_FRAC, RAW_BITS, SCALE_BITS
 
 __all__ = ["Normaliser"]
 
