@@ -189,15 +189,28 @@ def bridge_verilog(decoders, learning=None, *, divisor, name="mba_bridge"):
                        name=name)
 
 
-def prove_equivalent(gold, gate, *, top, cwd):
+def prove_equivalent(gold, gate, *, top, cwd, renames=None):
     """Prove with yosys that two Verilog texts of module ``top`` are the same circuit.
 
     Both are elaborated (``proc``, ``flatten``, memories kept whole), paired net by net
     by name (``equiv_make``), merged where their structure agrees
     (``equiv_struct -icells``), and the rest proven by SAT (``equiv_simple``); the check
     fails unless every pair is proven (``equiv_status -assert``). Registers pair by name,
-    so this is a proof for rewrites that keep every register (``proven``'s), not for a
-    change of state encoding.
+    so this is a proof for changes that keep every register (the simulators' rewrites,
+    a refactor that moves registers between modules), not for a change of state
+    encoding.
+
+    Parameters
+    ----------
+    gold, gate : str
+        The two Verilog texts.
+    top : str
+        Their top module.
+    cwd : str or os.PathLike
+        A directory to work in.
+    renames : dict of str to str, optional
+        Flattened net names of ``gate`` to give the names they have in ``gold`` before
+        pairing (a register moved into another module has another hierarchical name).
 
     Returns
     -------
@@ -212,10 +225,18 @@ def prove_equivalent(gold, gate, *, top, cwd):
     design = "".join(
         f"read_verilog {side}.v; hierarchy -top {top}; proc; flatten; rename {top} {side}; "
         f"design -stash {side}; " for side in ("gold", "gate"))
+    (cwd / "renames.ys").write_text("cd gate\n" + "".join(
+        f"rename {_yosys_id(a)} {_yosys_id(b)}\n" for a, b in (renames or {}).items()) + "cd ..\n")
     script = (design + "design -copy-from gold -as gold gold; "
-              "design -copy-from gate -as gate gate; memory -nomap; opt_clean; async2sync; "
+              "design -copy-from gate -as gate gate; script renames.ys; "
+              "memory -nomap; opt_clean; async2sync; "
               "equiv_make gold gate equiv; hierarchy -top equiv; opt_clean; "
               "equiv_struct -icells; equiv_simple -short; "
               "tee -o equiv_status.txt equiv_status -assert")
     run_yosys(script, cwd)
     return (cwd / "equiv_status.txt").read_text()
+
+
+def _yosys_id(name):
+    """A net name as a yosys command names it: escaped unless a plain identifier."""
+    return name if re.fullmatch(r"[A-Za-z_][A-Za-z0-9_$]*", name) else "\\" + name
