@@ -19,6 +19,8 @@ from hdl.contract.params import DecoderParams
 from sim.cosim import runner
 
 ROOT = Path(__file__).resolve().parents[1]
+# tb_soak imports tests.support: the simulator inherits this path through PYTHONPATH
+sys.path.insert(0, str(ROOT))
 SHAPES = [
     DecoderParams(neurons=16, dims=2, lanes=1),
     DecoderParams(neurons=32, dims=3, width=6, lanes=4, centre_frac=4),

@@ -2,7 +2,7 @@
 
 The firmware's own driver runs in a greenlet against the RTL through
 cocotbext-axi's AXI4-Lite manager, in lockstep with the golden model as scoreboard
-(:class:`sim.cosim.lockstep.Lockstep`). Run from pytest: ``cocotb_tests/test_cocotb.py``.
+(:class:`tests.support.lockstep.Lockstep`). Run from pytest: ``cocotb_tests/test_cocotb.py``.
 """
 
 import itertools
@@ -16,9 +16,9 @@ from cocotb.triggers import ClockCycles, ReadOnly, RisingEdge
 from hdl.contract.model import ArmDecoderModel, OKAY, SLVERR
 from hdl.contract.params import LearningParams
 from hdl.contract.regmap import OFF_ACTIVE, register_map
-from sim.cosim.decoder_cases import DIRECTED, cluster_stream, random_stream
+from tests.support.decoder_cases import DIRECTED, cluster_stream, random_stream
 from firmware.driver import ArmDecoderDriver, Neuron
-from sim.cosim.lockstep import EVENTS, Lockstep
+from tests.support.lockstep import EVENTS, Lockstep
 from sim.cosim.runner import params_from_env
 from sim.cosim.testbench import BlockingBus, DecoderTestbench, run_sync
 
@@ -40,7 +40,7 @@ def report(name, ls):
 
 @cocotb.test()
 async def test_directed_cases(dut):
-    """Every directed case of sim.cosim.decoder_cases, each after a reset."""
+    """Every directed case of tests.support.decoder_cases, each after a reset."""
     tb = DecoderTestbench(dut)
     await tb.start()
     for name, case in DIRECTED.items():

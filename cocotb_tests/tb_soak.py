@@ -13,8 +13,8 @@ import time
 
 import cocotb
 
-from sim.cosim.decoder_cases import cluster_stream, random_learning
-from sim.cosim.lockstep import EVENTS, Lockstep, Mismatch
+from tests.support.decoder_cases import cluster_stream, random_learning
+from tests.support.lockstep import EVENTS, Lockstep, Mismatch
 from sim.cosim.runner import params_from_env
 from sim.cosim.testbench import BlockingBus, DecoderTestbench, run_sync
 

@@ -44,9 +44,8 @@ def build_parser():
         description="Modular Behavioral Agent: ARM decoder RTL, firmware, robot world.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     cosim_cli.register(sub)
-    hdl_cli.register(sub)
+    hdl_cli.register(sub, agent_coprocessor=_agent_coprocessor, agent_help=AGENT_HELP)
     register(sub)
-    _agent_hardware_options(sub)
     return parser
 
 
@@ -59,49 +58,18 @@ def _agent_option(p, default_text):
                    help=f"{AGENT_HELP}; default {default_text}")
 
 
-def _agent_hardware_options(sub):
-    """``--agent`` and ``--config`` for ``mba verilog``, ``synth`` and ``build``: the
-    coprocessor of an agent, one decoder per declared module in its declared shape
-    (hdl knows no firmware, so the shapes are worked out here)."""
-    for name in ("verilog", "synth", "build"):
-        p = sub.choices[name]
-        g = p.add_argument_group("an agent's coprocessor (in place of --decoders and the "
-                                 "shape options)")
-        g.add_argument("--agent", default=None, metavar="NAME|FILE", help=AGENT_HELP)
-        g.add_argument("--config", default=None, metavar="FILE.toml",
-                       help="with --agent: the agent configuration (decoder shapes; default "
-                            "built in)")
-        p.set_defaults(func=_with_agent(p.get_default("func")))
-
-
-def _with_agent(inner):
-    def run(args):
-        if args.agent is None:
-            if args.config is not None:
-                raise MbaError("--config sets the decoders of an agent's coprocessor; give "
-                               "--agent with it")
-            return inner(args)
-        from firmware.config import AgentConfig, load_config
-        from firmware.declaration import load_declaration
-        from hdl.contract.options import params_from_args
-        from hdl.contract.params import DecoderParams
-        if getattr(args, "top", "coprocessor") != "coprocessor":
-            raise MbaError("--agent applies to --top coprocessor (one decoder per module)")
-        if args.decoders != (5 if args.command == "build" else None):     # their defaults
-            raise MbaError("--agent gives one decoder per declared module; drop --decoders")
-        if params_from_args(args) != DecoderParams():
-            raise MbaError("--agent gives each decoder its declared shape; drop --neurons, "
-                           "--dims, --width, --lanes and --centre-frac (set them in the "
-                           "declaration or the configuration)")
-        decl = load_declaration(args.agent)
-        cfg = load_config(args.config) if args.config is not None else AgentConfig()
-        # the shapes only: the learning registers keep their reset values (the firmware
-        # writes them), so --agent mba is the default coprocessor, byte for byte
-        args.agent_decoders = [mc.shape for mc in cfg.module_configs(decl.modules, decl.name)]
-        args.agent_name = decl.name
-        args.agent_modules = [d.name for d in decl.modules]
-        return inner(args)
-    return run
+def _agent_coprocessor(agent, config):
+    """The coprocessor of an agent (``mba verilog``, ``synth``, ``build --agent``): one
+    decoder per declared module in its declared shape, worked out here because ``hdl``
+    knows no firmware. The learning registers keep their reset values (the firmware
+    writes them), so ``--agent mba`` is the default coprocessor, byte for byte."""
+    from firmware.config import AgentConfig, load_config
+    from firmware.declaration import load_declaration
+    decl = load_declaration(agent)
+    cfg = load_config(config) if config is not None else AgentConfig()
+    return hdl_cli.AgentCoprocessor(
+        name=decl.name, modules=tuple(d.name for d in decl.modules),
+        decoders=tuple(mc.shape for mc in cfg.module_configs(decl.modules, decl.name)))
 
 
 def main(argv=None):

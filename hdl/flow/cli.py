@@ -5,10 +5,12 @@ the ISE build plan of a board or a ULX3S bitstream, and the register map."""
 import shutil
 import sys
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 from ..contract.options import (add_decoder_options, add_learning_options,
                                learning_from_args, params_from_args)
+from ..contract.params import DecoderParams
 from ..contract.bridge import DEFAULT_BAUD
 from ..contract.errors import MbaError
 from ..contract.fileio import (AMARANTH_GENERATED, FORCE_HELP, VERILOG, OutputKind,
@@ -28,7 +30,44 @@ YOSYS_NETLIST = OutputKind("a yosys JSON netlist",
                            b'"creator": "Yosys' in read_head(p, 256))
 
 
-def register(sub):
+@dataclass(frozen=True)
+class AgentCoprocessor:
+    """An agent's coprocessor as the hardware commands see it: one decoder per declared
+    module, in the modules' order. Made above this package (``hdl`` knows no firmware)
+    by the resolver that :func:`register` is given.
+
+    Attributes
+    ----------
+    name : str
+        The agent's name.
+    modules : tuple of str
+        Its modules, in decoder order.
+    decoders : tuple of DecoderParams
+        Each module's decoder shape.
+    """
+
+    name: str
+    modules: tuple
+    decoders: tuple
+
+    def report_fields(self):
+        """What a report (``--json``, ``utilisation.json``) says of the agent."""
+        return {"agent": self.name, "modules": list(self.modules)}
+
+
+def register(sub, *, agent_coprocessor=None, agent_help="the agent"):
+    """Add ``verilog``, ``synth``, ``build`` and ``regmap`` to the ``mba`` command.
+
+    Parameters
+    ----------
+    sub : argparse subparsers
+    agent_coprocessor : callable, optional
+        ``(agent, config) -> AgentCoprocessor``: what ``--agent NAME|FILE`` and
+        ``--config FILE`` make of an agent. Given, ``verilog``, ``synth`` and ``build``
+        take these options; None, they have none.
+    agent_help : str
+        The help text of ``--agent``.
+    """
     p = sub.add_parser("verilog", help="write the ARM decoder or the coprocessor as Verilog",
                        description="Write one ARM decoder (AXI4-Lite slave, 4 KiB window) or a "
                                    "coprocessor of K decoders (one AXI4-Lite slave, decoder k at "
@@ -41,7 +80,8 @@ def register(sub):
                    help="top module name (default arm_decoder or mba_coprocessor)")
     p.add_argument("-o", "--out", required=True, metavar="FILE.v", help="output file")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
-    p.set_defaults(func=_verilog)
+    _agent_options(p, agent_coprocessor, agent_help)
+    p.set_defaults(func=_command(_verilog, agent_coprocessor))
 
     p = sub.add_parser("synth", help="estimate the xc2v2000 resources, or place and route on "
                                      "an ECP5",
@@ -69,7 +109,8 @@ def register(sub):
     p.add_argument("--json", metavar="OUT.json", help="write the report as JSON")
     p.add_argument("--netlist", metavar="FILE.json", help="keep yosys's mapped netlist")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
-    p.set_defaults(func=_synth)
+    _agent_options(p, agent_coprocessor, agent_help)
+    p.set_defaults(func=_command(_synth, agent_coprocessor))
 
     p = sub.add_parser("build", help="build a board: a ULX3S bitstream, or an ISE build plan",
                        description="Build the board top: the coprocessor behind a UART register "
@@ -91,12 +132,53 @@ def register(sub):
     add_decoder_options(p)
     add_learning_options(p)
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
-    p.set_defaults(func=_build)
+    _agent_options(p, agent_coprocessor, agent_help)
+    p.set_defaults(func=_command(_build, agent_coprocessor))
 
     p = sub.add_parser("regmap", help="print the decoder's register map",
                        description="Print the register map of a decoder shape as a Markdown table.")
     add_decoder_options(p)
     p.set_defaults(func=_regmap)
+
+
+def _agent_options(p, resolver, agent_help):
+    if resolver is None:
+        return
+    g = p.add_argument_group("an agent's coprocessor (in place of --decoders and the "
+                             "shape options)")
+    g.add_argument("--agent", default=None, metavar="NAME|FILE", help=agent_help)
+    g.add_argument("--config", default=None, metavar="FILE.toml",
+                   help="with --agent: the agent configuration (decoder shapes; default "
+                        "built in)")
+
+
+def _command(run, resolver):
+    """``run(args, agent)`` as an argparse ``func``: ``agent`` is the
+    :class:`AgentCoprocessor` of ``--agent`` (None without it)."""
+    def func(args):
+        return run(args, _agent(args, resolver))
+    return func
+
+
+def _agent(args, resolver):
+    """The agent's coprocessor that ``--agent`` names, after checking that no option
+    says otherwise; None without ``--agent``."""
+    if resolver is None:
+        return None
+    if args.agent is None:
+        if args.config is not None:
+            raise MbaError("--config sets the decoders of an agent's coprocessor; give "
+                           "--agent with it")
+        return None
+    if getattr(args, "top", "coprocessor") != "coprocessor":
+        raise MbaError("--agent applies to --top coprocessor (one decoder per module)")
+    if args.decoders != (5 if args.command == "build" else None):     # their defaults
+        raise MbaError("--agent gives one decoder per declared module; drop --decoders")
+    if params_from_args(args) != DecoderParams():
+        raise MbaError("--agent gives each decoder its declared shape; drop --neurons, "
+                       "--dims, --width, --lanes and --centre-frac (set them in the "
+                       "declaration or the configuration)")
+    return resolver(args.agent, args.config)
 
 
 #: What ``mba build --platform ulx3s`` leaves beside the plan's own files, by name.
@@ -137,12 +219,11 @@ def _top(args):
     return args.top
 
 
-def _decoders(args, params):
-    """The coprocessor's decoder shapes: an agent's (``mba ... --agent``, which sets
-    ``args.agent_decoders`` above this package), else K copies of the shape given."""
+def _decoders(args, params, agent):
+    """The coprocessor's decoder shapes: the agent's, else K copies of the shape given."""
     from ..rtl.coprocessor import DEFAULT_DECODERS, MAX_DECODERS
-    if getattr(args, "agent_decoders", None) is not None:
-        return list(args.agent_decoders)
+    if agent is not None:
+        return list(agent.decoders)
     k = DEFAULT_DECODERS if args.decoders is None else args.decoders
     if not 1 <= k <= MAX_DECODERS:
         raise MbaError(f"--decoders must be between 1 and {MAX_DECODERS}, not {k}")
@@ -154,9 +235,8 @@ def _describe(params):
             f"F_C={params.centre_frac}")
 
 
-def _what(args, decoders, params, paren=False):
+def _what(agent, decoders, params, paren=False):
     """The coprocessor's decoders, for messages: K of one shape, or the agent's."""
-    agent = getattr(args, "agent_name", None)
     if agent is not None:
         runs = []                       # decoder order, equal neighbours counted once
         for p in decoders:
@@ -164,18 +244,18 @@ def _what(args, decoders, params, paren=False):
                 runs[-1][1] += 1
             else:
                 runs.append([p, 1])
-        return (f"{len(decoders)} decoders for the agent {agent} ("
+        return (f"{len(decoders)} decoders for the agent {agent.name} ("
                 + "; ".join(f"{k} x {_describe(p)}" for p, k in runs) + ")")
     shape = f"({_describe(params)})" if paren else _describe(params)
     return f"{len(decoders)} decoders {shape}"
 
 
-def _verilog(args):
+def _verilog(args, agent):
     from .verilog import write_coprocessor_verilog, write_verilog
     top = _top(args)
     params = params_from_args(args)
     learning = learning_from_args(args)
-    decoders = None if top == "decoder" else _decoders(args, params)
+    decoders = None if top == "decoder" else _decoders(args, params, agent)
     check_overwrite(args.out, VERILOG, force=args.force, option="-o/--out")
     if top == "decoder":
         write_verilog(args.out, params, learning, name=args.name or "arm_decoder")
@@ -183,11 +263,11 @@ def _verilog(args):
     else:
         write_coprocessor_verilog(args.out, decoders, learning,
                                   name=args.name or "mba_coprocessor")
-        print(f"wrote {args.out}: mba_coprocessor of {_what(args, decoders, params)}")
+        print(f"wrote {args.out}: mba_coprocessor of {_what(agent, decoders, params)}")
     return 0
 
 
-def _synth(args):
+def _synth(args, agent):
     import json
 
     from ..contract.fileio import atomic_write_text
@@ -212,14 +292,14 @@ def _synth(args):
             check_fits(decoders, f"a decoder of {_describe(params)}")
         text = decoder_verilog(params, name=name)
     else:
-        decoders = _decoders(args, params)
+        decoders = _decoders(args, params, agent)
         name = "mba_coprocessor"
         if not ecp5:
-            check_fits(decoders, "a coprocessor of " + _what(args, decoders, params),
+            check_fits(decoders, "a coprocessor of " + _what(agent, decoders, params),
                        shared_engine=True)
         text = coprocessor_verilog(decoders, name=name)
     if ecp5:
-        return _place_and_route(args, top, text, name, decoders, params)
+        return _place_and_route(args, top, text, name, decoders, agent)
     # both outputs checked before the synthesis writes either (docs/inputs.md)
     if args.json:
         check_overwrite(args.json, SYNTH_REPORT, force=args.force, option="--json")
@@ -227,14 +307,13 @@ def _synth(args):
         check_overwrite(args.netlist, YOSYS_NETLIST, force=args.force, option="--netlist")
     report = synthesise(text, name, widelut=args.widelut, keep=args.netlist)
     report["decoders"] = [p.to_dict() for p in decoders]
-    if getattr(args, "agent_name", None) is not None:
-        report["agent"] = args.agent_name
-        report["modules"] = list(args.agent_modules)
+    if agent is not None:
+        report.update(agent.report_fields())
     over = report.fits()
     report["fits_xc2v2000"] = not over
     print(report.summary())
     if top == "coprocessor":
-        print(f"the coprocessor of {_what(args, decoders, params)} "
+        print(f"the coprocessor of {_what(agent, decoders, params)} "
               + ("fits the xc2v2000" if not over else "does NOT fit the xc2v2000"))
     if args.json:
         atomic_write_text(args.json, json.dumps(report, indent=1, sort_keys=True) + "\n")
@@ -245,7 +324,7 @@ def _synth(args):
     return 0
 
 
-def _place_and_route(args, top, text, name, decoders, params):
+def _place_and_route(args, top, text, name, decoders, agent):
     import json
 
     from ..contract.fileio import atomic_write_text
@@ -257,9 +336,8 @@ def _place_and_route(args, top, text, name, decoders, params):
                              seed=1 if args.seed is None else args.seed,
                              timeout_min=args.time_limit)
     report["decoders"] = [p.to_dict() for p in decoders]
-    if getattr(args, "agent_name", None) is not None:
-        report["agent"] = args.agent_name
-        report["modules"] = list(args.agent_modules)
+    if agent is not None:
+        report.update(agent.report_fields())
     # the decode time of each decoder shape with a full table (H = N, u = 1)
     report["decode"] = [decode_figures(p, report["fmax_mhz"]) for p in decoders]
     report["tools"] = tool_versions()
@@ -274,16 +352,16 @@ def _place_and_route(args, top, text, name, decoders, params):
     return 0
 
 
-def _build(args):
+def _build(args, agent):
     from .build import build_plan
     from .platforms import BUILDABLE, PLATFORMS
     from .synth import check_fits
     if args.platform not in PLATFORMS:
         raise MbaError(f"unknown platform {args.platform!r}: choose one of {', '.join(PLATFORMS)}")
     params = params_from_args(args)
-    decoders = _decoders(args, params)
+    decoders = _decoders(args, params, agent)
     if args.platform == "xc2v2000":
-        check_fits(decoders, "a coprocessor of " + _what(args, decoders, params),
+        check_fits(decoders, "a coprocessor of " + _what(agent, decoders, params),
                    shared_engine=True)
     learning = learning_from_args(args)
     check_output_dir(args.out, {}, option="--out")       # not a file
@@ -292,7 +370,7 @@ def _build(args):
     out = Path(args.out)
     with tempfile.TemporaryDirectory(prefix="mba-build-") as tmp:
         if args.platform in BUILDABLE:
-            report = _build_bitstream(args, tmp, decoders, learning)
+            report = _build_bitstream(args, tmp, decoders, learning, agent)
         else:
             build_plan(args.platform, tmp, decoders=decoders, learning=learning,
                        baud=args.baud)
@@ -306,17 +384,17 @@ def _build(args):
             except OSError as exc:
                 raise MbaError(f"cannot write {out / f}: {exc.strerror}") from None
     if report is None:
-        print(f"wrote the {args.platform} build plan of {_what(args, decoders, params, True)} "
+        print(f"wrote the {args.platform} build plan of {_what(agent, decoders, params, True)} "
               f"to {args.out}: {', '.join(files)}")
         return 0
     print(report.summary())
-    print(f"wrote the {args.platform} bitstream of {_what(args, decoders, params, True)} to "
+    print(f"wrote the {args.platform} bitstream of {_what(agent, decoders, params, True)} to "
           f"{args.out}: mba_top.bit (timing: mba_top.tim, utilisation.json); load it with "
           f"{out / 'program.sh'}")
     return 0
 
 
-def _build_bitstream(args, tmp, decoders, learning):
+def _build_bitstream(args, tmp, decoders, learning, agent):
     import json
 
     from ..contract.fileio import atomic_write_text
@@ -324,9 +402,8 @@ def _build_bitstream(args, tmp, decoders, learning):
     report = build_bitstream(args.platform, tmp, decoders=decoders, learning=learning,
                              baud=args.baud)
     report["decoders"] = [p.to_dict() for p in decoders]
-    if getattr(args, "agent_name", None) is not None:
-        report["agent"] = args.agent_name
-        report["modules"] = list(args.agent_modules)
+    if agent is not None:
+        report.update(agent.report_fields())
     atomic_write_text(Path(tmp) / "utilisation.json",
                       json.dumps(report, indent=1, sort_keys=True) + "\n")
     return report

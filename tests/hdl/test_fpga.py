@@ -12,7 +12,7 @@ from amaranth.sim import Simulator
 from sim.cli import main
 from hdl.contract.model import OKAY, SLVERR, ArmDecoderModel
 from hdl.contract.params import DecoderParams, LearningParams
-from sim.cosim.decoder_cases import cluster_stream
+from tests.support.decoder_cases import cluster_stream
 from firmware.driver import ArmDecoderDriver
 from hdl.rtl.coprocessor import COPRO_ID, GLOBAL_BASE, Coprocessor, decoder_base
 from hdl.rtl.memory import BLOCK_RAM_FROM

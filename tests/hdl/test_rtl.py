@@ -11,8 +11,8 @@ from hdl.contract.params import DecoderParams, LearningParams
 from hdl.contract.regmap import register_map
 from firmware.driver import ArmDecoderDriver
 from sim.cosim.amaranth_backend import AmaranthBus
-from sim.cosim.decoder_cases import DIRECTED, cluster_stream, random_stream
-from sim.cosim.lockstep import Lockstep
+from tests.support.decoder_cases import DIRECTED, cluster_stream, random_stream
+from tests.support.lockstep import Lockstep
 
 SHAPES = {
     "N16-n2-W8-L1": DecoderParams(neurons=16, dims=2, width=8, lanes=1, centre_frac=8),

@@ -1,6 +1,6 @@
 """Directed and random decoder cases, shared by every backend's test suite.
 
-Each case takes a :class:`~sim.cosim.lockstep.Lockstep` (the golden model first, then one
+Each case takes a :class:`~tests.support.lockstep.Lockstep` (the golden model first, then one
 or more RTL backends, all configured alike) and raises ``AssertionError`` when a
 backend disagrees with the model or the expected event does not happen. The same
 cases run on the Amaranth simulator (``tests/``) and under cocotb on Icarus and

@@ -1,0 +1,1 @@
+"""The test suites: pytest (``tests/``) and the cocotb testbenches (``cocotb_tests/``)."""
