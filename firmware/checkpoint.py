@@ -42,7 +42,8 @@ import numpy as np
 from hdl.contract.errors import MbaError
 from hdl.contract.fileio import OutputKind, atomic_write_bytes
 from hdl.contract.params import MAX_DIMS
-from .config import config_from_dict, show_value
+from hdl.contract.validation import show
+from .config import config_from_dict
 from .declaration import declaration_from_dict, paper_declaration
 
 __all__ = ["FORMAT", "VERSION", "Checkpoint", "save_checkpoint", "load_checkpoint",
@@ -165,9 +166,9 @@ def load_checkpoint(path):
             meta = members.meta()
             if not isinstance(meta, dict) or meta.get("format") != FORMAT:
                 raise MbaError(f"{src}: not an mba checkpoint (format "
-                               f"{show_value(meta.get('format')) if isinstance(meta, dict) else None})")
+                               f"{show(meta.get('format')) if isinstance(meta, dict) else None})")
             if meta.get("version") != VERSION:
-                raise MbaError(f"{src}: checkpoint format version {show_value(meta.get('version'))}; "
+                raise MbaError(f"{src}: checkpoint format version {show(meta.get('version'))}; "
                                f"this mba reads version {VERSION}")
             return _validate(src, meta, members.array)
     except MbaError:
@@ -175,7 +176,7 @@ def load_checkpoint(path):
     except _CORRUPT as exc:
         text = str(exc).splitlines()[0] if str(exc).strip() else "unreadable"
         raise MbaError(f"{src}: corrupt or truncated checkpoint ({type(exc).__name__}: "
-                       f"{show_value(text, 120, quote=False)})") from None
+                       f"{show(text, 120, quote=False)})") from None
 
 
 class _Members:
@@ -226,7 +227,7 @@ class _Members:
             raise MbaError(f"{bad}: array '{key}' holds Python objects; allowed: {what} "
                            "(checkpoints are never unpickled)")
         if shp != shape:
-            raise MbaError(f"{bad}: array '{key}' has shape {show_value(shp)}, its configuration "
+            raise MbaError(f"{bad}: array '{key}' has shape {show(shp)}, its configuration "
                            f"needs {shape}")
         if dtype.kind not in kinds:
             raise MbaError(f"{bad}: array '{key}' is {dtype}; allowed: {what}")
@@ -313,7 +314,7 @@ def _validate(src, meta, array):
             ("history", lambda x: isinstance(x, list), "a list"),
             ("backend", lambda x: isinstance(x, str), "a string")):
         if key in info and not ok(info[key]):
-            raise MbaError(f"{bad}: info {key} = {show_value(info[key])} is not allowed; "
+            raise MbaError(f"{bad}: info {key} = {show(info[key])} is not allowed; "
                            f"allowed: {allowed}")
     return Checkpoint(config, out_mods, states, info, src, declaration)
 
@@ -365,7 +366,7 @@ def restore(agent, ck):
     try:
         agent.load_state(ck.states)
     except (ValueError, TypeError, KeyError, IndexError, OverflowError, AttributeError) as exc:
-        raise MbaError(f"{src}: corrupt checkpoint: {show_value(str(exc), 120, quote=False)}") \
+        raise MbaError(f"{src}: corrupt checkpoint: {show(str(exc), 120, quote=False)}") \
             from None
 
 

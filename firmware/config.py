@@ -26,47 +26,71 @@ line naming the file and the key. The file is UTF-8 (a byte order mark is allowe
 
 from __future__ import annotations
 
-import math
-import tomllib
 from dataclasses import dataclass, field, fields, replace
-from pathlib import Path
+from typing import Annotated
+
+from pydantic import AfterValidator, Field, create_model
 
 from hdl.contract.params import DecoderParams, LearningParams
 from hdl.contract.errors import MbaError
+from hdl.contract.validation import (Allowed, Table, Unit, mistake, parse_toml, read_text,
+                                     show, show_key, validate, where)
 
 __all__ = ["Senses", "Learner", "ModuleConfig", "AgentConfig", "load_config",
            "parse_config", "config_from_dict", "LEARNING_KEYS", "default_config",
-           "learning_table", "read_toml_text", "parse_toml"]
+           "ConfigFile", "Ranges", "ModuleLearning", "check_arm", "set_keys"]
+
+
+Cm = Annotated[float, Field(ge=0), Unit("cm")]
+Degrees = Annotated[float, Field(ge=0), Unit("degrees")]
+Weight = Annotated[float, Field(ge=0, le=1)]
+Rate = Annotated[float, Field(gt=0, le=1)]
+Unit01 = Annotated[float, Field(ge=0, le=1)]
+Positive = Annotated[float, Field(gt=0)]
+NonNeg = Annotated[float, Field(ge=0)]
+Int64 = Annotated[int, Field(ge=-2 ** 63, lt=2 ** 63)]
+
+
+def _zero_or_one(value):
+    if value not in (0, 1):
+        raise ValueError("u_zero is 0 or 1")
+    return value
+
+
+class SensesTable(Table):
+    """[senses]: constants of the modules' input and reward functions (NOTES.md
+    sections 5-6)."""
+
+    rho1: Cm = 100.0
+    """Cruise's dangerous distance of eq. (17), cm (Sec. V-A and VI-B: 100)."""
+    rho2: Cm = 150.0
+    """Safety ensurance's dangerous distance of eq. (20), cm."""
+    clear_c: Cm = 300.0
+    """No obstacle in front (Table I): URF C reads above this, cm."""
+    clear_bd: Cm = 250.0
+    """No obstacle in front (Table I): URFs B and D read above this, cm."""
+    vacancy_a: Weight = 0.7
+    """The weight a of LeftVacancy / RightVacancy (Sec. IV-C), 0 to 1."""
+    vacancy_b: Weight = 0.5
+    """The weight b of LeftVacancy / RightVacancy (Sec. IV-C), 0 to 1."""
+    theta_tolerance: Degrees = 2.0
+    """The primitives' reward is 0 when |theta| is below this, degrees (Sec. IV-A)."""
+    eps_tolerance: NonNeg = 0.2
+    """The compositions' reward is 0 when eps is below this (Sec. V-A)."""
+    alpha_clip: Degrees = 90.0
+    """Goal seeking's input alpha is clipped to +- this many degrees."""
+    u_zero: Annotated[float, AfterValidator(_zero_or_one), Allowed("0 or 1"),
+                      Field(json_schema_extra={"enum": [0, 1]})] = 1.0
+    """u(0), the unit step at 0 in the reward rules: 0 or 1 (LEARNING-NOTES pitfall 5)."""
+    bump_penalty: NonNeg = 0.0
+    """The reward of a bump: every module in its trial learns the transition into a bump
+    with r = -bump_penalty (0: the paper's rules alone, the bump teaches nothing)."""
 
 
 @dataclass(frozen=True)
 class Senses:
-    """Constants of the modules' input and reward functions (NOTES.md sections 5-6).
-
-    Attributes
-    ----------
-    rho1 : float
-        Cruise's dangerous distance of eq. (17), cm (Sec. V-A and VI-B: 100).
-    rho2 : float
-        Safety ensurance's dangerous distance of eq. (20), cm.
-    clear_c, clear_bd : float
-        "No obstacle in front" (Table I): URF C above ``clear_c`` and B, D above
-        ``clear_bd`` cm (the robot's values, Sec. IV-B; LEARNING-NOTES).
-    vacancy_a, vacancy_b : float
-        The weights a, b of LeftVacancy / RightVacancy (Sec. IV-C).
-    theta_tolerance : float
-        The primitives' reward is 0 when |theta| is below this, degrees (Sec. IV-A).
-    eps_tolerance : float
-        The compositions' reward is 0 when eps is below this (Sec. V-A).
-    alpha_clip : float
-        Goal seeking's input alpha is clipped to +- this many degrees.
-    u_zero : float
-        u(0), the unit step at 0 in the reward rules (LEARNING-NOTES pitfall 5).
-    bump_penalty : float
-        The reward of a bump: every module in its trial learns the transition into a
-        bump with ``r = -bump_penalty`` in place of its own rule's reward (0: the
-        paper's rules alone, the bump teaches nothing of itself; docs/firmware.md).
-    """
+    """Constants of the modules' input and reward functions: the keys of [senses], each
+    described in :class:`SensesTable` (``mba schema config``), with its defaults."""
 
     rho1: float = 100.0
     rho2: float = 150.0
@@ -116,32 +140,41 @@ class Learner:
     actor_limit: float = 1000.0
 
 
-#: Keys of a [learning] or [modules.NAME] table: name -> (section of the module
-#: config it sets, attribute, kind).
-LEARNING_KEYS = {
+#: Keys of a [learning] or [modules.NAME] table: name -> (section of the module config
+#: it sets, attribute, type in the file, what it is).
+_LEARNING = {
     # critic and actor
-    "beta": ("learner", "beta", "rate01"),
-    "lambda": ("learner", "lam", "unit"),
-    "discount": ("learner", "discount", "unit"),
-    "actor_rate": ("learner", "actor_rate", "positive"),
-    "delta": ("learner", "delta", "unit"),
-    "noise": ("learner", "noise", "nonneg"),
-    "tie_noise": ("learner", "tie_noise", "nonneg"),
-    "actor_limit": ("learner", "actor_limit", "nonneg"),
+    "beta": ("learner", "beta", Rate, "Critic rate, eq. (8)."),
+    "lambda": ("learner", "lam", Unit01, "Critic trace decay lambda, eq. (9)."),
+    "discount": ("learner", "discount", Unit01, "Discount gamma of eq. (5)."),
+    "actor_rate": ("learner", "actor_rate", Positive, "Actor rate alpha of eq. (11)."),
+    "delta": ("learner", "delta", Unit01, "Actor trace decay, eq. (11)."),
+    "noise": ("learner", "noise", NonNeg, "Standard deviation of the exploration noise, "
+              "eq. (10)."),
+    "tie_noise": ("learner", "tie_noise", NonNeg, "Noise when exploration is off: breaks "
+                  "sign(0) ties of untrained neurons."),
+    "actor_limit": ("learner", "actor_limit", NonNeg, "Actor weights stay within +- this "
+                    "(0: no limit)."),
     # ARM decoder registers
-    "t_ini": ("arm", "t_ini", "float"),
-    "t_min": ("arm", "t_min", "float"),
-    "pr_min": ("arm", "pr_min", "float"),
-    "arm_alpha": ("arm", "alpha", "float"),
-    "arm_gamma": ("arm", "gamma", "float"),
-    "arm_eta": ("arm", "eta", "float"),
-    "prune_at": ("arm", "prune_at", "int"),
+    "t_ini": ("arm", "t_ini", float, "T_ini, threshold of a new neuron (normalised L1 units)."),
+    "t_min": ("arm", "t_min", float, "T_min, threshold floor of eqs. (2), (3) (normalised "
+              "L1 units)."),
+    "pr_min": ("arm", "pr_min", float, "Pr_min, pruning-rate floor of step 5, in [0, 1]."),
+    "arm_alpha": ("arm", "alpha", float, "Centre rate of eq. (1), a power of two in (0, 1]."),
+    "arm_gamma": ("arm", "gamma", float, "Threshold decay of eqs. (2), (3), a power of two "
+                  "in (0, 1]."),
+    "arm_eta": ("arm", "eta", float, "Pruning-rate decay of step 5, a power of two in (0, 1]."),
+    "prune_at": ("arm", "prune_at", Int64, "Prune only with at least this many neurons in use."),
     # decoder shape
-    "neurons": ("shape", "neurons", "int"),
-    "width": ("shape", "width", "int"),
-    "lanes": ("shape", "lanes", "int"),
-    "centre_frac": ("shape", "centre_frac", "int"),
+    "neurons": ("shape", "neurons", Int64, "N, neurons in the decoder's memory (2..1024)."),
+    "width": ("shape", "width", Int64, "W, bits of a normalised input."),
+    "lanes": ("shape", "lanes", Int64, "L, neurons compared per cycle (a power of two)."),
+    "centre_frac": ("shape", "centre_frac", Int64, "F_C, centre fraction bits below the "
+                    "input LSB."),
 }
+#: Keys of a [learning] or [modules.NAME] table: name -> (section of the module config it
+#: sets, attribute).
+LEARNING_KEYS = {k: v[:2] for k, v in _LEARNING.items()}
 #: Extra keys of a [modules.NAME] table.
 MODULE_ONLY_KEYS = ("ranges", "lfsr_seed")
 
@@ -196,7 +229,7 @@ class AgentConfig:
         for name in self.modules:
             if name not in names:
                 who = "this agent" if agent_name is None else f"the agent {agent_name}"
-                raise MbaError(f"{self.source}: [modules.{_key(name)}] is not a module of "
+                raise MbaError(f"{self.source}: [modules.{show_key(name)}] is not a module of "
                                f"{who}; modules: {', '.join(names)}")
         return [self.module_of(d, k) for k, d in enumerate(decls)]
 
@@ -211,11 +244,11 @@ class AgentConfig:
         ``seed`` unless ``lfsr_seed`` is set. ``declared``: the module declaration's
         own keys, between [learning] and [modules.NAME].
         """
-        where = f"{self.source}: [modules.{_key(name)}]"
+        place = f"{self.source}: [modules.{show_key(name)}]"
         keys = self.module_keys(name, declared)
         over = {**(declared or {}), **self.modules.get(name, {})}
         ranges = over.get("ranges", default_ranges)
-        ranges = _check_ranges(where, ranges, dims)
+        ranges = _check_ranges(place, ranges, dims)
         lfsr = over.get("lfsr_seed")
         if lfsr is None:
             lfsr = lfsr_seed(self.seed, index)
@@ -227,9 +260,9 @@ class AgentConfig:
                                  gamma=keys["arm_gamma"], eta=keys["arm_eta"],
                                  prune_at=keys["prune_at"], seed=lfsr)
         except MbaError as exc:
-            raise MbaError(f"{where}: {exc}") from None
+            raise MbaError(f"{place}: {exc}") from None
         if arm.t_min > dims or arm.t_ini > dims:
-            raise MbaError(f"{where}: t_ini and t_min must be below dims = {dims} "
+            raise MbaError(f"{place}: t_ini and t_min must be below dims = {dims} "
                            f"(normalised L1 units), not {arm.t_ini}, {arm.t_min}")
         learner = Learner(beta=keys["beta"], lam=keys["lambda"], discount=keys["discount"],
                           actor_rate=keys["actor_rate"], delta=keys["delta"],
@@ -251,27 +284,29 @@ class AgentConfig:
 
     def with_senses(self, **keys):
         """A copy with [senses] keys overridden (validated)."""
-        return replace(self, senses=replace(self.senses, **_senses(self.source, keys)))
+        f = validate(ConfigFile, {"senses": keys}, self.source, MbaError)
+        return replace(self, senses=replace(self.senses, **set_keys(f.senses)))
 
     def with_seed(self, seed):
-        _check_seed(self.source, seed)
+        """A copy with another seed (validated)."""
+        validate(ConfigFile, {"seed": seed}, self.source, MbaError)
         return replace(self, seed=seed)
 
     # ------------------------------------------------------------------ output
     def _dict(self, learning=None, modules=None):
-        return {"seed": self.seed,
-                "senses": {f.name: getattr(self.senses, f.name) for f in fields(Senses)},
-                "learning": dict(self.learning if learning is None else learning),
-                "modules": {k: dict(v) for k, v in
-                            (self.modules if modules is None else modules).items()}}
-
-    def to_dict(self):
-        """A plain dict (TOML and JSON serialisable) that :func:`config_from_dict` reads back."""
-        d = self._dict()
+        d = {"seed": self.seed,
+             "senses": {f.name: getattr(self.senses, f.name) for f in fields(Senses)},
+             "learning": dict(self.learning if learning is None else learning),
+             "modules": {k: dict(v) for k, v in
+                         (self.modules if modules is None else modules).items()}}
         for mod in d["modules"].values():
             if "ranges" in mod:
                 mod["ranges"] = [list(r) for r in mod["ranges"]]
         return d
+
+    def to_dict(self):
+        """A plain dict (TOML and JSON serialisable) that :func:`config_from_dict` reads back."""
+        return self._dict()
 
     def to_toml(self):
         import tomli_w
@@ -293,7 +328,80 @@ def default_config():
     return AgentConfig()
 
 
-# ---------------------------------------------------------------------- parsing
+# ---------------------------------------------------------------------- the file
+def _no_default(schema):
+    schema.pop("default", None)         # a module's key falls back to [learning]'s
+
+
+def _learning_fields(defaults):
+    """The fields of a learning table: with the built-in defaults, or none (a module's
+    table, where a missing key is [learning]'s)."""
+    out = {}
+    for key, (_, attr, ann, doc) in _LEARNING.items():
+        default = {"default": _DEFAULT_LEARNING[key]} if defaults else \
+            {"default": None, "json_schema_extra": _no_default}
+        out[attr if key == "lambda" else key] = (ann, Field(alias=key, description=doc,
+                                                            **default))
+    return out
+
+
+Int16 = Annotated[int, Field(json_schema_extra={"minimum": -32768, "maximum": 32767})]
+
+
+def _check_pairs(ranges):
+    for j, (lo, hi) in enumerate(ranges):
+        if lo >= hi:
+            raise mistake("is empty", "low < high", key=(j,), value=[lo, hi])
+        if not -32768 <= lo < hi <= 32767:
+            raise mistake("is out of range", "-32768 <= low < high <= 32767 (16-bit inputs)",
+                          key=(j,), value=[lo, hi])
+    return ranges
+
+
+#: Raw ranges of a module's decoder inputs (the normaliser's), one [low, high] a input.
+Ranges = Annotated[list[Annotated[list[Int16], Field(min_length=2, max_length=2)]],
+                   AfterValidator(_check_pairs),
+                   Allowed("a list of [low, high] integer pairs, one per decoder input")]
+_LFSR = (Annotated[int, Field(ge=1, le=0xFFFF), Allowed("an integer 1..65535")],
+         Field(None, description="The decoder's LFSR seed, 1..65535 (default: derived from "
+               "the agent's seed and the module's index).", json_schema_extra=_no_default))
+_RANGES = (Ranges, Field(None, description="The raw range [low, high] of each decoder input (the "
+                 "normaliser), one pair per input.", json_schema_extra=_no_default))
+
+LearningTable = create_model(
+    "LearningTable", __base__=Table, __doc__="[learning]: every module's learning "
+    "constants and decoder shape, unless its own table overrides a key.",
+    **_learning_fields(True))
+ModuleLearning = create_model(
+    "ModuleLearning", __base__=Table, __doc__="A module declaration's own configuration "
+    "defaults: any [learning] key, and lfsr_seed.", **_learning_fields(False), lfsr_seed=_LFSR)
+ModuleTable = create_model(
+    "ModuleTable", __base__=Table, __doc__="[modules.NAME]: one module's keys: any "
+    "[learning] key, ranges and lfsr_seed.", **_learning_fields(False), ranges=_RANGES,
+    lfsr_seed=_LFSR)
+
+
+class ConfigFile(Table):
+    """An agent configuration file (configs/default.toml is the built-in defaults)."""
+
+    seed: Annotated[int, Field(ge=0, lt=2 ** 63), Allowed("an integer 0 <= seed < 2**63")] = 0
+    """Exploration noise; the decoders' LFSR seeds derive from it."""
+    senses: SensesTable = SensesTable()
+    """The modules' input and reward functions."""
+    learning: LearningTable = LearningTable()
+    """Every module, unless its own table overrides a key."""
+    modules: dict[str, ModuleTable] = {}
+    """Per module (by its declared name): any [learning] key, ranges and lfsr_seed."""
+
+
+def set_keys(table):
+    """The keys a validated table sets, as the file names them (ranges as tuples)."""
+    out = table.model_dump(by_alias=True, exclude_unset=True)
+    if "ranges" in out:
+        out["ranges"] = tuple((lo, hi) for lo, hi in out["ranges"])
+    return out
+
+
 def load_config(path):
     """Read and validate a TOML configuration file.
 
@@ -303,224 +411,62 @@ def load_config(path):
         Missing or unreadable file, a TOML syntax error, an unknown key, a wrong type
         or a value out of range: one line naming the file and the key.
     """
-    return parse_config(read_toml_text(path, "configuration"), str(path))
+    return parse_config(read_text(path, "configuration", MbaError), str(path))
 
 
 def parse_config(text, source="<string>"):
     """Parse configuration TOML text (see :func:`load_config`)."""
-    return config_from_dict(parse_toml(text, source, "a configuration file"), source)
-
-
-def read_toml_text(path, what):
-    """The text of a TOML file a user gives (``what`` it is, for messages: "configuration",
-    "agent declaration"); UTF-8, a byte order mark allowed. One line on any failure."""
-    path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise MbaError(f"{path}: no such {what} file") from None
-    except (OSError, ValueError) as exc:
-        raise MbaError(f"{path}: cannot read the {what}: "
-                       f"{getattr(exc, 'strerror', None) or exc}") from None
-    try:
-        return raw.decode("utf-8-sig")     # a byte order mark is allowed
-    except UnicodeDecodeError as exc:
-        raise MbaError(f"{path}: not UTF-8 text (byte {exc.start}); allowed: a TOML "
-                       f"{what} file") from None
-
-
-def parse_toml(text, source, allowed):
-    """``tomllib.loads`` with its failures as one line naming ``source``."""
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise MbaError(f"{source}: not valid TOML: {exc}") from None
-    except RecursionError:
-        raise MbaError(f"{source}: not valid TOML here: arrays or tables nested too deeply; "
-                       f"allowed: {allowed} (tables of keys)") from None
-    except ValueError as exc:      # an integer of more than 4300 digits
-        raise MbaError(f"{source}: not valid TOML here: {exc}".split(";")[0]) from None
-
-
-_TOP = ("seed", "senses", "learning", "modules")
+    return config_from_dict(parse_toml(text, source, "configuration", MbaError), source)
 
 
 def config_from_dict(data, source="<dict>"):
     """Validate a configuration given as a dict (as TOML gives it)."""
-    if not isinstance(data, dict):
-        raise MbaError(f"{source}: a configuration is a table of keys, not {type(data).__name__}")
-    for key in data:
-        if key not in _TOP:
-            raise MbaError(f"{source}: unknown key '{_key(key)}'; allowed: {', '.join(_TOP)}")
-    seed = data.get("seed", 0)
-    _check_seed(source, seed)
-    senses = Senses(**_senses(source, data.get("senses", {})))
+    f = validate(ConfigFile, data, source, MbaError)
     learning = dict(_DEFAULT_LEARNING)
-    learning.update(learning_table(source, "[learning]", data.get("learning", {}), False))
-    mods = data.get("modules", {})
-    if not isinstance(mods, dict):
-        raise MbaError(f"{source}: [modules] must be a table of [modules.NAME] tables")
-    modules = {}
-    for name, table in mods.items():
-        modules[name] = learning_table(source, f"[modules.{_key(name)}]", table, True)
-    cfg = AgentConfig(seed=seed, senses=senses, learning=learning, modules=modules,
-                      source=source)
-    # resolve every module once so that range errors appear now, not at run time
-    for name, over in modules.items():
-        try:
-            keys = cfg.module_keys(name)
-            DecoderParams(neurons=keys["neurons"], dims=1, width=keys["width"],
-                          lanes=keys["lanes"], centre_frac=keys["centre_frac"])
-        except MbaError as exc:
-            raise MbaError(f"{source}: [modules.{_key(name)}]: {exc}") from None
-    try:
-        keys = dict(learning)
-        DecoderParams(neurons=keys["neurons"], dims=1, width=keys["width"],
-                      lanes=keys["lanes"], centre_frac=keys["centre_frac"])
-    except MbaError as exc:
-        raise MbaError(f"{source}: [learning]: {exc}") from None
+    learning.update(set_keys(f.learning))
+    modules = {name: set_keys(table) for name, table in f.modules.items()}
+    check_arm(source, "[learning]", learning)
+    for name, keys in modules.items():
+        check_arm(source, where(ConfigFile, data, ("modules", name)), keys)
+    cfg = AgentConfig(seed=f.seed, senses=Senses(**dict(f.senses)), learning=learning,
+                      modules=modules, source=source)
+    # resolve every module's shape once so that range errors appear now, not at run time
+    for name in modules:
+        _check_shape(source, where(ConfigFile, data, ("modules", name)), cfg.module_keys(name))
+    _check_shape(source, "[learning]", learning)
     return cfg
 
 
-def show_value(value, limit=60, quote=True):
-    """A value for a message (config and checkpoint errors): one line, at most ``limit``
-    characters; ``quote=False`` shows a string without quotes, escaped."""
-    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 128:
-        return f"<an integer of {len(str(value))} digits>" if value.bit_length() < 14000 \
-            else "<a huge integer>"
-    text = repr(value) if quote else str(value).encode("unicode_escape").decode("ascii")
-    return text if len(text) <= limit else text[:limit - 3] + "..."
-
-
-def _key(key):
-    """A key or module name for a message: as is if it is plain, else escaped, and
-    shortened."""
-    text = str(key)
-    if not text.isprintable():
-        text = repr(text)[1:-1]
-    return text if len(text) <= 60 else text[:57] + "..."
-
-
-def _finite(value):
-    """A number (not a bool) that is finite as a float (an integer too large for a
-    float is not)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        return False
+def _check_shape(source, place, keys):
     try:
-        return math.isfinite(value)
-    except OverflowError:
-        return False
+        DecoderParams(neurons=keys["neurons"], dims=1, width=keys["width"],
+                      lanes=keys["lanes"], centre_frac=keys["centre_frac"])
+    except MbaError as exc:
+        raise MbaError(f"{source}: {place}: {exc}") from None
 
 
-def _check_seed(source, seed):
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 63:
-        raise MbaError(f"{source}: seed = {show_value(seed)} is not allowed; allowed: an integer "
-                       "0 <= seed < 2**63")
-
-
-def _senses(source, table):
-    if not isinstance(table, dict):
-        raise MbaError(f"{source}: [senses] must be a table")
-    names = [f.name for f in fields(Senses)]
-    out = {}
-    for key, value in table.items():
-        if key not in names:
-            raise MbaError(f"{source}: [senses] unknown key '{_key(key)}'; allowed: "
-                           f"{', '.join(names)}")
-        if not _finite(value):
-            raise MbaError(f"{source}: [senses] {key} = {show_value(value)} is not allowed; allowed: "
-                           "a number")
-        if key == "u_zero" and value not in (0, 1):
-            raise MbaError(f"{source}: [senses] u_zero = {show_value(value)} is not allowed; allowed: "
-                           "0 or 1")
-        if key in ("vacancy_a", "vacancy_b") and not 0 <= value <= 1:
-            raise MbaError(f"{source}: [senses] {key} = {show_value(value)} is out of range; allowed: "
-                           "0 to 1")
-        if key not in ("u_zero", "vacancy_a", "vacancy_b") and value < 0:
-            raise MbaError(f"{source}: [senses] {key} = {show_value(value)} is out of range; "
-                           "allowed: >= 0")
-        out[key] = float(value)
-    return out
-
-
-_KIND_TEXT = {
-    "rate01": "a number in (0, 1]",
-    "unit": "a number in [0, 1]",
-    "positive": "a number > 0",
-    "nonneg": "a number >= 0",
-    "float": "a number",
-    "int": "an integer",
-}
-
-
-def learning_table(source, where, table, module, extra=None):
-    """Validate one [learning] (``module`` False) or [modules.NAME] table; return it.
-    ``extra``: the module-only keys allowed (default all of :data:`MODULE_ONLY_KEYS`)."""
-    if not isinstance(table, dict):
-        raise MbaError(f"{source}: {where} must be a table")
-    allowed = list(LEARNING_KEYS) + (list(MODULE_ONLY_KEYS if extra is None else extra)
-                                     if module else [])
-    out = {}
-    for key, value in table.items():
-        if key not in allowed:
-            raise MbaError(f"{source}: {where} unknown key '{_key(key)}'; allowed: "
-                           f"{', '.join(allowed)}")
-        if key == "ranges":
-            out[key] = value  # checked against the module's dims when resolved
-            if not isinstance(value, (list, tuple)) or not all(
-                    isinstance(r, (list, tuple)) and len(r) == 2 and
-                    all(isinstance(x, int) and not isinstance(x, bool) for x in r)
-                    for r in value):
-                raise MbaError(f"{source}: {where} ranges = {show_value(value)} is not allowed; "
-                               "allowed: a list of [low, high] integer pairs, one per decoder "
-                               "input")
-            out[key] = tuple((int(lo), int(hi)) for lo, hi in value)
-            continue
-        if key == "lfsr_seed":
-            if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 0xFFFF:
-                raise MbaError(f"{source}: {where} lfsr_seed = {show_value(value)} is not allowed; "
-                               "allowed: an integer 1..65535")
-            out[key] = value
-            continue
-        kind = LEARNING_KEYS[key][2]
-        ok = not isinstance(value, bool)
-        if kind == "int":
-            ok = ok and isinstance(value, int)
-            if ok and not -2 ** 63 <= value < 2 ** 63:
-                raise MbaError(f"{source}: {where} {key} = {show_value(value)} is out of range; "
-                               "allowed: an integer in the key's range (see configs/default.toml)")
-        else:
-            ok = _finite(value)
-            if ok:
-                value = float(value)
-                ok = {"rate01": 0 < value <= 1, "unit": 0 <= value <= 1,
-                      "positive": value > 0, "nonneg": value >= 0}.get(kind, True)
-        if not ok:
-            raise MbaError(f"{source}: {where} {key} = {show_value(value)} is not allowed; allowed: "
-                           f"{_KIND_TEXT[kind]}")
-        out[key] = value
-    # the ARM constants through LearningParams' own checks (rates in (0, 1], ...)
-    arm = {LEARNING_KEYS[k][1]: v for k, v in out.items() if LEARNING_KEYS.get(k, ("",))[0] == "arm"}
+def check_arm(source, place, keys):
+    """The ARM constants a table sets, through :class:`LearningParams`' own checks
+    (rates in (0, 1], ...); ``place`` names the table in the message."""
+    arm = {LEARNING_KEYS[k][1]: v for k, v in keys.items()
+           if LEARNING_KEYS.get(k, ("",))[0] == "arm"}
     try:
         LearningParams(**arm)
     except MbaError as exc:
-        bad = next((k for k in out if LEARNING_KEYS.get(k, ("",))[0] == "arm"
+        bad = next((k for k in keys if LEARNING_KEYS.get(k, ("",))[0] == "arm"
                     and LEARNING_KEYS[k][1] in str(exc).split()[0]), None)
-        raise MbaError(f"{source}: {where} {bad + ': ' if bad else ''}{exc}") from None
-    return out
+        raise MbaError(f"{source}: {place} {bad + ': ' if bad else ''}{exc}") from None
 
 
-def _check_ranges(where, ranges, dims):
-    try:
-        ranges = tuple((int(lo), int(hi)) for lo, hi in ranges)
-    except (TypeError, ValueError):
-        raise MbaError(f"{where}: ranges = {show_value(ranges)} is not allowed; allowed: [low, high] "
-                       "integer pairs") from None
+def _check_ranges(place, ranges, dims):
+    """A module's ranges, one per decoder input (the file's form is checked already; a
+    declaration's defaults come from code)."""
+    ranges = tuple((int(lo), int(hi)) for lo, hi in ranges)
     if len(ranges) != dims:
-        raise MbaError(f"{where}: ranges has {len(ranges)} pairs; allowed: {dims}, one per "
+        raise MbaError(f"{place}: ranges has {len(ranges)} pairs; allowed: {dims}, one per "
                        "decoder input")
     for lo, hi in ranges:
         if not -32768 <= lo < hi <= 32767:
-            raise MbaError(f"{where}: range [{show_value(lo)}, {show_value(hi)}] is not allowed; allowed: "
+            raise MbaError(f"{place}: range [{show(lo)}, {show(hi)}] is not allowed; allowed: "
                            "-32768 <= low < high <= 32767")
     return ranges

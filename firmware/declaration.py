@@ -37,17 +37,22 @@ from __future__ import annotations
 import hashlib
 import json
 from pathlib import Path
+from typing import Annotated, Literal, Union
+
+from pydantic import AfterValidator, Discriminator, Field, Tag
 
 from hdl.contract.errors import MbaError
 from hdl.contract.params import normaliser_scale
-from .config import AgentConfig, learning_table, parse_toml, read_toml_text, show_value
+from hdl.contract.validation import (Allowed, Table, fail, parse_toml, read_text, show,
+                                     validate, where)
+from .config import AgentConfig, ModuleLearning, Ranges, check_arm, set_keys
 from .template import Composition, Primitive
 from .vocabulary import (NAMES, REWARD_RULES, SENSES_NAMES, Expression, RuleTable,
                          change_reward, expected_output_reward, steer_oracle)
 
 __all__ = ["Declaration", "load_declaration", "parse_declaration", "declaration_from_dict",
            "paper_declaration", "declared_modules", "BUILTIN_AGENTS", "check_declarations",
-           "MIXERS"]
+           "MIXERS", "AgentFile"]
 
 #: Built-in declarations: name -> file.
 BUILTIN_DIR = Path(__file__).resolve().parent / "agents"
@@ -58,11 +63,131 @@ MIXERS = {"pair": 2}
 #: (``hdl.coprocessor.MAX_DECODERS``; a test holds the two equal).
 MAX_MODULES = 15
 
-_TOP = ("agent", "module")
-_AGENT_KEYS = ("name", "root", "doc")
+Expr = Annotated[str | int | float, Allowed("an expression (a string) or a number")]
+
+
+class ExpectedRule(Table):
+    """Table I as data: the expected value for the longest or shortest front URF."""
+
+    select: Literal["longest", "shortest"]
+    """The front URF that picks the row: the longest or the shortest of A..E."""
+    angles: Annotated[list[Expr], Field(min_length=5, max_length=5),
+                      Allowed("five entries, for A..E, each a number or an expression")]
+    """The entry of each row, for A..E: a number or an expression, degrees."""
+    clear: Expr | None = Field(None, json_schema_extra=lambda s: s.pop("default"))
+    """The value when there is no obstacle in front (optional)."""
+
+
+def _expected_kind(value):
+    return "table" if isinstance(value, dict) else "expression"
+
+
+class ChangeReward(Table):
+    """Eqs. (12) and (15): r = -u(|q(t)| - |q(t-1)|) once |q(t)| reaches the tolerance."""
+
+    rule: Literal["change"]
+    """The reward rule: the change of |quantity|."""
+    quantity: Expr
+    """The expression whose |change| the rule judges (eqs. 12, 15)."""
+    tolerance: Expr = Field(None, json_schema_extra=lambda s: s.pop("default"))
+    """r = 0 while |quantity| is below this (default theta_tolerance)."""
+
+
+class ExpectedOutputReward(Table):
+    """Eqs. (17)-(20): on eps = |E[Y] - y|, r = -u(eps(t) - eps(t-1))."""
+
+    rule: Literal["expected_output"]
+    """The reward rule: how far the output is from the module's expected value."""
+    tolerance: Expr = Field(None, json_schema_extra=lambda s: s.pop("default"))
+    """r = 0 while eps is below this (default eps_tolerance)."""
+
+
+def _printable(name):
+    if not name.isprintable():
+        raise ValueError("not printable")
+    return name
+
+
+class _Module(Table):
+    name: Annotated[str, Field(pattern=r"^[A-Za-z_][A-Za-z0-9_]*$"),
+                    Allowed("an identifier (letters, digits, _)")]
+    """The module's name: an identifier, unique in the agent."""
+    kind: str
+    """primitive or composition."""
+    doc: str = ""
+    """What the module does (not part of the digest)."""
+    inputs: Annotated[list[Expr], Field(min_length=1, max_length=8),
+                      Allowed("a list of 1 to 8 expressions, one per decoder input")]
+    """S: one expression per decoder input (firmware/vocabulary.py)."""
+    ranges: Ranges
+    """The raw range [low, high] of each input (the normaliser), one pair per input."""
+    expected: Annotated[Union[Annotated[Expr, Tag("expression")],
+                              Annotated[ExpectedRule, Tag("table")]],
+                        Discriminator(_expected_kind)] = \
+        Field(None, json_schema_extra=lambda s: s.pop("default"))
+    """The module's expected value: an expression or a rule table (Table I)."""
+    reward: Annotated[Union[ChangeReward, ExpectedOutputReward], Field(discriminator="rule")]
+    """The reward rule: change (eqs. 12, 15) or expected_output (eqs. 17-20)."""
+    oracle: Expr = Field(None, json_schema_extra=lambda s: s.pop("default"))
+    """The teacher's action for this module (default from the reward rule)."""
+    learning: ModuleLearning = ModuleLearning()
+    """The module's own configuration defaults: any [learning] key, and lfsr_seed."""
+
+    @classmethod
+    def label(cls, key, index, item):
+        name = item.get("name") if isinstance(item, dict) else None
+        ok = isinstance(name, str) and name.isidentifier() and len(name) <= 60
+        return f"module {name}" if ok else f"module {index + 1}"
+
+
+class PrimitiveDecl(_Module):
+    """A primitive module: it learns its own action."""
+
+    kind: Literal["primitive"]
+    """primitive or composition."""
+
+
+class CompositionDecl(_Module):
+    """A composition: it mixes its two children's actions (eqs. 16, 19)."""
+
+    kind: Literal["composition"]
+    """primitive or composition."""
+    children: Annotated[list[str], Field(min_length=MIXERS["pair"], max_length=MIXERS["pair"]),
+                        Allowed(f"a list of {MIXERS['pair']} module names (mixer pair)")]
+    """The two modules it mixes."""
+    mixer: Literal[tuple(MIXERS)] = "pair"
+    """The mixer of eqs. (16), (19)."""
+
+
+class AgentTable(Table):
+    """[agent]: the agent's name, root and doc."""
+
+    name: Annotated[str, Field(min_length=1), AfterValidator(_printable),
+                    Allowed("a non-empty string")] = \
+        Field(None, json_schema_extra=lambda s: s.pop("default"))
+    """For messages and reports (default: the file's name)."""
+    root: str = Field(None, json_schema_extra=lambda s: s.pop("default"))
+    """The module that drives the car (default: the last module no composition uses)."""
+    doc: str = ""
+    """What the agent is."""
+
+
+class AgentFile(Table):
+    """An agent declaration file: a whole MBA as data (docs/agents.md)."""
+
+    agent: AgentTable = AgentTable()
+    """The agent's name, root and doc."""
+    module: Annotated[list[Annotated[Union[PrimitiveDecl, CompositionDecl],
+                                     Field(discriminator="kind")]],
+                      Field(min_length=1, max_length=MAX_MODULES),
+                      Allowed(f"1 to {MAX_MODULES} [[module]] tables, one per module (one "
+                              "decoder each on the coprocessor)")]
+    """One table per module, in decoder order."""
+
+
+#: The fields of a module table, in the canonical order.
 _MODULE_KEYS = ("name", "kind", "doc", "inputs", "ranges", "expected", "reward", "oracle",
                 "children", "mixer", "learning")
-_KINDS = ("primitive", "composition")
 
 
 def check_declarations(decls):
@@ -191,41 +316,23 @@ def load_declaration(spec):
     else:
         path = Path(text)
         if path.suffix != ".toml" and not path.exists():
-            raise MbaError(f"agent {show_value(text)} is not allowed; allowed: a built-in "
+            raise MbaError(f"agent {show(text)} is not allowed; allowed: a built-in "
                            f"declaration ({', '.join(BUILTIN_AGENTS)}) or a declaration "
                            "file (.toml)")
-    return parse_declaration(read_toml_text(path, "agent declaration"), str(path))
+    return parse_declaration(read_text(path, "agent declaration", MbaError), str(path))
 
 
 def parse_declaration(text, source="<string>"):
     """Parse declaration TOML text (see the module docstring)."""
-    return declaration_from_dict(parse_toml(text, source, "an agent declaration"), source)
+    return declaration_from_dict(parse_toml(text, source, "agent declaration", MbaError), source)
 
 
 def declaration_from_dict(data, source="<dict>"):
     """Validate a declaration given as a dict (as TOML gives it, or :meth:`to_dict`)."""
-    if not isinstance(data, dict):
-        raise MbaError(f"{source}: an agent declaration is a table, not {type(data).__name__}")
-    for key in data:
-        if key not in _TOP:
-            raise MbaError(f"{source}: unknown key {show_value(key)}; allowed: [agent], "
-                           "[[module]]")
-    agent = data.get("agent", {})
-    if not isinstance(agent, dict):
-        raise MbaError(f"{source}: [agent] must be a table")
-    for key in agent:
-        if key not in _AGENT_KEYS:
-            raise MbaError(f"{source}: [agent] unknown key {show_value(key)}; allowed: "
-                           f"{', '.join(_AGENT_KEYS)}")
-    tables = data.get("module")
-    if not isinstance(tables, list) or not tables or not all(isinstance(t, dict) for t in tables):
-        raise MbaError(f"{source}: no modules; allowed: one [[module]] table per module")
-    if len(tables) > MAX_MODULES:
-        raise MbaError(f"{source}: {len(tables)} modules; allowed: 1 to {MAX_MODULES} (one "
-                       "decoder each on the coprocessor)")
+    f = validate(AgentFile, data, source, MbaError)
     mods, canon = [], []
-    for k, table in enumerate(tables):
-        decl, entry = _module(source, k, table)
+    for k, m in enumerate(f.module):
+        decl, entry = _module(source, data, k, m)
         mods.append(decl)
         canon.append(entry)
     try:
@@ -234,42 +341,30 @@ def declaration_from_dict(data, source="<dict>"):
         raise MbaError(f"{source}: {exc}") from None
     used = {c for m in mods for c in m.children}
     roots = [m.name for m in mods if m.name not in used]
-    name = agent.get("name", Path(source).stem if source[:1] != "<" else "agent")
-    if not isinstance(name, str) or not name.isprintable() or not name:
-        raise MbaError(f"{source}: [agent] name = {show_value(name)} is not allowed; allowed: "
-                       "a non-empty string")
-    root = agent.get("root", roots[-1] if roots else None)
-    if not isinstance(root, str) or root not in [m.name for m in mods]:
-        raise MbaError(f"{source}: [agent] root = {show_value(root)} is not a declared module; "
-                       f"declared: {', '.join(m.name for m in mods)}")
+    name = f.agent.name
+    if name is None:
+        name = Path(source).stem if source[:1] != "<" else "agent"
+        if not name.isprintable() or not name:
+            fail(source, AgentFile, data, ("agent", "name"), name, "a non-empty string",
+                 error=MbaError)
+    root = roots[-1] if f.agent.root is None else f.agent.root
+    if root not in [m.name for m in mods]:
+        fail(source, AgentFile, data, ("agent", "root"), root,
+             ", ".join(m.name for m in mods), "is not a declared module", error=MbaError)
     if root in used:
-        raise MbaError(f"{source}: [agent] root = {root!r} is a child of a composition; allowed: "
-                       f"a module no composition uses ({', '.join(roots)})")
-    doc = agent.get("doc", "")
-    if not isinstance(doc, str):
-        raise MbaError(f"{source}: [agent] doc must be a string")
-    canonical = {"agent": {"name": name, "root": root, "doc": doc}, "module": canon}
+        fail(source, AgentFile, data, ("agent", "root"), root,
+             f"a module no composition uses ({', '.join(roots)})", "is a child of a composition",
+             error=MbaError)
+    canonical = {"agent": {"name": name, "root": root, "doc": f.agent.doc}, "module": canon}
     return Declaration(canonical, mods, source)
 
 
-def _module(source, k, table):
-    raw_name = table.get("name")
-    if not isinstance(raw_name, str) or not raw_name.isidentifier():
-        raise MbaError(f"{source}: module {k + 1}: name = {show_value(raw_name)} is not "
-                       "allowed; allowed: an identifier (letters, digits, _)")
-    name = raw_name
-    at = f"{source}: module {name}"
-    for key in table:
-        if key not in _MODULE_KEYS:
-            raise MbaError(f"{at}: unknown field {show_value(key)}; allowed: "
-                           f"{', '.join(_MODULE_KEYS)}")
-    kind = table.get("kind")
-    if kind not in _KINDS:
-        raise MbaError(f"{at}: kind = {show_value(kind)} is not allowed; allowed: "
-                       f"{', '.join(_KINDS)}")
-    doc = table.get("doc", "")
-    if not isinstance(doc, str):
-        raise MbaError(f"{at}: doc must be a string")
+def _module(source, data, k, m):
+    """The module declaration of the validated table ``m`` (the ``k``-th of ``data``) and
+    its canonical form; what its expressions and context say is checked here."""
+    table = data["module"][k]
+    name, kind, doc = m.name, m.kind, m.doc
+    at = f"{source}: {where(AgentFile, data, ('module', k))}"
     # expected first: the other fields may name it
     expected = None
     exp_raw = table.get("expected")
@@ -280,28 +375,24 @@ def _module(source, k, table):
         expected = Expression(exp_raw, f"{at}: expected", names=_names(False))
         exp_canon = expected.text
     names = _names(expected is not None)
-    inputs = table.get("inputs")
-    if not isinstance(inputs, list) or not 1 <= len(inputs) <= 8:
-        raise MbaError(f"{at}: inputs = {show_value(inputs)} is not allowed; allowed: a list "
-                       "of 1 to 8 expressions, one per decoder input")
     exprs = tuple(Expression(x, f"{at}: inputs[{j}]", names=names, expected=expected)
-                  for j, x in enumerate(inputs))
-    ranges = _ranges(at, table.get("ranges"), len(exprs))
-    reward, judges, rew_canon = _reward(at, table.get("reward"), expected, names)
+                  for j, x in enumerate(m.inputs))
+    ranges = tuple((lo, hi) for lo, hi in m.ranges)
+    if len(ranges) != len(exprs):
+        raise MbaError(f"{at}: ranges has {len(ranges)} pairs for {len(exprs)} inputs; "
+                       "allowed: one [low, high] pair per input")
+    reward, judges, rew_canon = _reward(at, table["reward"], expected, names)
     oracle = None
-    if table.get("oracle") is not None:
-        orc = Expression(table["oracle"], f"{at}: oracle", names=names, expected=expected)
+    if m.oracle is not None:
+        orc = Expression(m.oracle, f"{at}: oracle", names=names, expected=expected)
         oracle, orc_canon = orc, orc.text
     elif expected is not None:
         oracle = expected if rew_canon["rule"] == "expected_output" else steer_oracle(expected)
         orc_canon = None
     else:
         orc_canon = None
-    learning = table.get("learning", {})
-    if not isinstance(learning, dict):
-        raise MbaError(f"{at}: learning must be a table of configuration keys")
-    learning = learning_table(source, f"module {name}: learning", learning, True,
-                              extra=("lfsr_seed",))
+    learning = set_keys(m.learning)
+    check_arm(source, f"{where(AgentFile, data, ('module', k))}: learning", learning)
     try:                        # the shape it sets, on the built-in defaults
         shape = AgentConfig().module(name, len(exprs), ranges, 0, learning).shape
     except MbaError as exc:
@@ -312,8 +403,6 @@ def _module(source, k, table):
         except MbaError as exc:
             raise MbaError(f"{at}: ranges[{j}] = [{lo}, {hi}]: {exc}; allowed: a wider range "
                            "(or a smaller width)") from None
-    children = table.get("children")
-    mixer = table.get("mixer")
     entry = {"name": name, "kind": kind, "doc": doc, "inputs": [e.text for e in exprs],
              "ranges": [list(r) for r in ranges], "reward": rew_canon,
              "learning": dict(sorted(learning.items()))}
@@ -328,27 +417,15 @@ def _module(source, k, table):
     common = dict(ranges=ranges, judges=judges, oracle=oracle, doc=doc, expected=expected,
                   learning=tuple(sorted(learning.items())))
     if kind == "primitive":
-        for key in ("children", "mixer"):
-            if table.get(key) is not None:
-                raise MbaError(f"{at}: {key} is not allowed for a primitive; allowed: "
-                               "children and mixer of a composition")
         return Primitive(name, inputs_fn, reward, **common), entry
-    mixer = "pair" if mixer is None else mixer
-    if not isinstance(mixer, str) or mixer not in MIXERS:
-        raise MbaError(f"{at}: mixer = {show_value(mixer)} is not allowed; allowed: "
-                       f"{', '.join(MIXERS)}")
-    want = MIXERS[mixer]
-    if not isinstance(children, list) or len(children) != want or \
-            not all(isinstance(c, str) for c in children):
-        raise MbaError(f"{at}: children = {show_value(children)} is not allowed; allowed: "
-                       f"a list of {want} module names (mixer {mixer})")
+    children = list(m.children)
     if name in children:
         raise MbaError(f"{at}: children: a composition cannot mix itself")
     if len(set(children)) != len(children):
-        raise MbaError(f"{at}: children = {show_value(children)} is not allowed; allowed: "
-                       f"{want} different modules")
-    entry["children"] = list(children)
-    entry["mixer"] = mixer
+        fail(source, AgentFile, data, ("module", k, "children"), children,
+             f"{MIXERS[m.mixer]} different modules", error=MbaError)
+    entry["children"] = children
+    entry["mixer"] = m.mixer
     return Composition(name, inputs_fn, reward, children=tuple(children), **common), entry
 
 
@@ -356,39 +433,11 @@ def _names(with_expected):
     return NAMES if with_expected else tuple(n for n in NAMES if n != "expected")
 
 
-def _ranges(at, ranges, dims):
-    if not isinstance(ranges, list) or not all(
-            isinstance(r, list) and len(r) == 2 and
-            all(isinstance(x, int) and not isinstance(x, bool) for x in r) for r in ranges):
-        raise MbaError(f"{at}: ranges = {show_value(ranges)} is not allowed; allowed: a list "
-                       "of [low, high] integer pairs, one per input")
-    if len(ranges) != dims:
-        raise MbaError(f"{at}: ranges has {len(ranges)} pairs for {dims} inputs; allowed: "
-                       "one [low, high] pair per input")
-    for j, (lo, hi) in enumerate(ranges):
-        if lo >= hi:
-            raise MbaError(f"{at}: ranges[{j}] = [{show_value(lo)}, {show_value(hi)}] is "
-                           "empty; allowed: low < high")
-        if not -32768 <= lo < hi <= 32767:
-            raise MbaError(f"{at}: ranges[{j}] = [{show_value(lo)}, {show_value(hi)}] is out "
-                           "of range; allowed: -32768 <= low < high <= 32767 (16-bit inputs)")
-    return tuple((lo, hi) for lo, hi in ranges)
-
-
 def _reward(at, table, expected, names):
-    if not isinstance(table, dict):
-        raise MbaError(f"{at}: reward = {show_value(table)} is not allowed; allowed: a table "
-                       f"with rule = {' or '.join(map(repr, REWARD_RULES))}")
-    rule = table.get("rule")
-    if not isinstance(rule, str) or rule not in REWARD_RULES:
-        raise MbaError(f"{at}: reward.rule = {show_value(rule)} is not allowed; allowed: "
-                       f"{', '.join(REWARD_RULES)}")
+    """The reward function of a validated reward table (:class:`ChangeReward` or
+    :class:`ExpectedOutputReward`), its judges and its canonical form."""
+    rule = table["rule"]
     judges, default_tol, needs_expected = REWARD_RULES[rule]
-    allowed = ("rule", "tolerance") + (("quantity",) if rule == "change" else ())
-    for key in table:
-        if key not in allowed:
-            raise MbaError(f"{at}: reward.{key} is not allowed with rule {rule!r}; allowed: "
-                           f"{', '.join(allowed)}")
     if needs_expected and expected is None:
         raise MbaError(f"{at}: reward.rule = {rule!r} needs the module's expected value; "
                        "allowed: an expected field (an expression or a rule table)")
@@ -396,9 +445,6 @@ def _reward(at, table, expected, names):
                      names=SENSES_NAMES)
     canon = {"rule": rule, "tolerance": tol.text}
     if rule == "change":
-        if "quantity" not in table:
-            raise MbaError(f"{at}: reward.quantity is missing; allowed: the expression whose "
-                           "|change| the rule judges (eqs. 12, 15)")
         q = Expression(table["quantity"], f"{at}: reward.quantity", names=names,
                        expected=expected)
         canon["quantity"] = q.text

@@ -53,13 +53,17 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Annotated, Any, Literal
 
-from firmware.config import AgentConfig, config_from_dict, load_config, show_value
+from pydantic import AfterValidator, Field
+
+from firmware.config import AgentConfig, config_from_dict, load_config
 from firmware.declaration import BUILTIN_AGENTS, load_declaration, paper_declaration
 from hdl.contract.errors import MbaError
+from hdl.contract.validation import (Allowed, Table, parse_toml, read_text, said, show,
+                                     validate)
 from ..cosim.backends import grid_config, parse_decoder
 from ..evaluate import Protocol, policy_decoder
 from ..maps import FAMILIES
@@ -67,7 +71,7 @@ from ..world.errors import WorldError
 from ..world.scenario import builtin_names, load_scenario
 
 __all__ = ["Sweep", "ScenarioEntry", "Run", "Training", "load_sweep", "parse_sweep",
-           "SWEEP_KEYS", "POINT_SECTIONS"]
+           "SWEEP_KEYS", "POINT_SECTIONS", "SweepFile"]
 
 #: Where a run's evaluation may go: the model here, or the RTL under cocotb in
 #: lockstep with it (``sim.evaluate.evaluate_starts``; the Amaranth simulator, too slow
@@ -101,6 +105,119 @@ MODEL_ONLY = ("reference",)
 
 def _is_int(v, low=0):
     return isinstance(v, int) and not isinstance(v, bool) and v >= low
+
+
+def _distinct(values):
+    if len({json.dumps(v, sort_keys=True, default=str) for v in values}) != len(values):
+        raise ValueError("repeated values")
+    return values
+
+
+def _no_default(schema):
+    schema.pop("default", None)
+
+
+def _optional(description=None):
+    return Field(None, json_schema_extra=_no_default, description=description)
+
+
+def _list(item, allowed, low=1, high=MAX_COUNT):
+    """A list of ``item``, distinct, ``low`` to ``high`` long."""
+    return Annotated[list[item], Field(min_length=low, max_length=high,
+                                       json_schema_extra={"uniqueItems": True}),
+                     AfterValidator(_distinct), Allowed(allowed)]
+
+
+Count = Annotated[int, Field(ge=1, le=MAX_COUNT)]
+Seed = Annotated[int, Field(ge=0, lt=2 ** 63)]
+MapRange = Annotated[list[Seed], Field(min_length=2, max_length=2),
+                     Allowed(f"[first, end]: map seeds first..end-1, 0 <= first < end, at most "
+                             f"{MAX_COUNT} maps")]
+Episodes = Annotated[int, Field(ge=0, le=MAX_EPISODES),
+                     Allowed(f"an integer 0..{MAX_EPISODES} (training episodes)")]
+
+
+class SweepTable(Table):
+    """[sweep]: what every run shares."""
+
+    description: str = ""
+    """One line about the sweep (not in its digest)."""
+    seeds: Annotated[Count | _list(Seed, ""), Allowed(SWEEP_KEYS["seeds"])] = 10
+    """Training seeds: N for seeds 0..N-1, or a list of distinct seeds."""
+    starts: Annotated[Count, Allowed(SWEEP_KEYS["starts"])] = 10
+    """Protocol starts per trained agent (per test map of a family)."""
+    policies: _list(Annotated[str, Field(pattern=r"^(arm|untrained|reference|grid:[1-9][0-9]{0,5})$")],
+                    SWEEP_KEYS["policies"] + " (distinct, not empty)") = ["arm"]
+    """arm, untrained, grid:G (a fixed grid of G regions per input) or reference."""
+    backends: _list(Literal[SWEEP_BACKENDS], SWEEP_KEYS["backends"] + " (distinct, not empty)") \
+        = ["model"]
+    """Where the evaluation runs: model, icarus, verilator."""
+    learning: _list(bool, SWEEP_KEYS["learning"] + " (distinct, not empty)", high=2) = \
+        [True, False]
+    """Evaluate with learning on (true), off (false), or both."""
+    config: Annotated[str, Allowed(SWEEP_KEYS["config"])] = _optional()
+    """Base agent configuration, relative to the sweep file (default: built in)."""
+    agent: Annotated[str, Allowed(SWEEP_KEYS["agent"])] = _optional()
+    """The agent every run trains: a built-in declaration or a file (default mba)."""
+
+
+class ProtocolTable(Table):
+    """[protocol]: the protocol's worlds (sim/evaluate.py)."""
+
+    start_jitter: Annotated[list[Annotated[float, Field(ge=0)]], Field(min_length=2, max_length=2),
+                            Allowed(PROTOCOL_KEYS["start_jitter"])] = _optional()
+    """Start jitter [cm, degrees]."""
+    noise_sigma: Annotated[float, Field(ge=0), Allowed(PROTOCOL_KEYS["noise_sigma"])] = \
+        _optional()
+    """Range-finder noise, cm (where a scenario has no [sensors] table)."""
+    dropout: Annotated[float, Field(ge=0, lt=1), Allowed(PROTOCOL_KEYS["dropout"])] = \
+        _optional()
+    """Range-finder dropout probability."""
+
+
+class ScenarioTable(Table):
+    """[[scenario]]: a built-in (name), a scenario file (file) or a family of maps."""
+
+    name: Annotated[Literal[tuple(builtin_names())],
+                    Allowed(f"a built-in: {', '.join(builtin_names())}")] = _optional()
+    """A built-in scenario."""
+    file: Annotated[str, Allowed("a path to a scenario file (.toml)")] = _optional()
+    """A scenario file, relative to the sweep file."""
+    family: Annotated[Literal[tuple(FAMILIES)], Allowed(", ".join(FAMILIES))] = _optional()
+    """A family of generated maps."""
+    train_maps: MapRange = _optional()
+    """A family's map seeds to train on: [first, end]."""
+    test_maps: MapRange = _optional()
+    """A family's map seeds to evaluate on, never trained on: [first, end]."""
+    episodes: Episodes
+    """Training episodes."""
+    starts: Annotated[Count, Allowed(f"an integer 1..{MAX_COUNT}")] = _optional()
+    """Protocol starts per evaluation scenario (default: [sweep] starts)."""
+
+
+_POINT_KEYS = r"^(episodes|(senses|learning)\.[^.]+|modules\.[^.]+\.[^.]+)$"
+
+
+class SweepFile(Table):
+    """A sweep file: what ``mba sweep`` runs (docs/sweeps.md)."""
+
+    sweep: SweepTable = SweepTable()
+    """What every run shares."""
+    protocol: ProtocolTable = ProtocolTable()
+    """The protocol's worlds."""
+    scenario: Annotated[list[ScenarioTable], Field(min_length=1),
+                        Allowed("one or more, each with name, file or family, and episodes")]
+    """One table per scenario."""
+    grid: Annotated[dict[str, list[Any]], Allowed("a table [grid] of key = [values]"),
+                    Field(json_schema_extra={"propertyNames": {"pattern": _POINT_KEYS},
+                                             "additionalProperties": {"type": "array",
+                                                                      "minItems": 1}})] = {}
+    """Every combination of these values: episodes, senses.KEY, learning.KEY,
+    modules.NAME.KEY."""
+    point: Annotated[list[dict[str, Any]], Allowed("tables [[point]] of key = value"),
+                     Field(json_schema_extra={"items": {
+                         "type": "object", "propertyNames": {"pattern": _POINT_KEYS}}})] = []
+    """Points one by one."""
 
 
 @dataclass(frozen=True)
@@ -327,25 +444,14 @@ def load_sweep(path, agent=None):
     if not p.is_file():
         raise MbaError(f"sweep file {path}: no such file; allowed: a sweep file (.toml, "
                        "docs/sweeps.md)")
-    try:
-        text = p.read_bytes().decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise MbaError(f"{path}: not a UTF-8 text file (byte {exc.start}); allowed: a TOML "
-                       "sweep file") from None
-    return parse_sweep(text, source=str(path), base_dir=p.resolve().parent, agent=agent)
+    return parse_sweep(read_text(p, "sweep", MbaError), source=str(path),
+                       base_dir=p.resolve().parent, agent=agent)
 
 
 def parse_sweep(text, source="<string>", base_dir=".", agent=None):
     """Parse and check sweep TOML ``text``; paths in it are relative to ``base_dir``
     (``agent``: see :func:`load_sweep`)."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise MbaError(f"{source}: not valid TOML ({exc})") from None
-    except (RecursionError, ValueError):       # ValueError: an integer of 4300+ digits
-        raise MbaError(f"{source}: TOML that this reader cannot take (arrays or tables nested "
-                       "too deeply, or a number too long); allowed: a sweep file "
-                       "(docs/sweeps.md)") from None
+    data = parse_toml(text, source, "sweep", MbaError)
     try:
         return _Reader(source, Path(base_dir), text, agent).sweep(data)
     except RecursionError:
@@ -362,63 +468,41 @@ class _Reader:
         self.files = {}                 # path as written -> sha256 (in the digest)
 
     def error(self, where, value, allowed):
-        return MbaError(f"{self.src}: {where} = {show_value(value)} is not allowed; "
-                        f"allowed: {allowed}")
-
-    def unknown(self, table, data, known):
-        for k in data:
-            if k not in known:
-                raise MbaError(f"{self.src}: unknown key {show_value(k)} in {table}; allowed: "
-                               f"{', '.join(known)}")
+        return MbaError(f"{self.src}: {said(where, value, allowed)}")
 
     def sweep(self, data):
-        self.unknown("the file", data, ("sweep", "protocol", "scenario", "grid", "point"))
-        sw = data.get("sweep", {})
-        if not isinstance(sw, dict):
-            raise self.error("sweep", sw, "a table [sweep]")
-        self.unknown("[sweep]", sw, tuple(SWEEP_KEYS))
-        desc = sw.get("description", "")
-        if not isinstance(desc, str):
-            raise self.error("[sweep] description", desc, SWEEP_KEYS["description"])
-        seeds = self.seeds(sw.get("seeds", 10))
-        starts = sw.get("starts", 10)
-        if not _is_int(starts, 1) or starts > MAX_COUNT:
-            raise self.error("[sweep] starts", starts, SWEEP_KEYS["starts"])
-        policies = self.names("policies", sw.get("policies", ["arm"]), self.policy)
-        backends = self.names("backends", sw.get("backends", ["model"]),
-                              lambda v: v in SWEEP_BACKENDS)
-        learning = sw.get("learning", [True, False])
-        if not (isinstance(learning, list) and learning
-                and all(isinstance(v, bool) for v in learning)
-                and len(set(learning)) == len(learning)):
-            raise self.error("[sweep] learning", learning, SWEEP_KEYS["learning"])
-        self.agent = self.declaration(sw.get("agent"))
+        f = validate(SweepFile, data, self.src, MbaError)
+        sw = f.sweep
+        seeds = tuple(range(sw.seeds)) if isinstance(sw.seeds, int) else tuple(sw.seeds)
+        self.agent = self.declaration(sw.agent)
         base_cfg = AgentConfig()
-        if "config" in sw:
-            if not isinstance(sw["config"], str):
-                raise self.error("[sweep] config", sw["config"], SWEEP_KEYS["config"])
-            path = self.path(sw["config"], "[sweep] config")
-            base_cfg = load_config(path)
+        if sw.config is not None:
+            base_cfg = load_config(self.path(sw.config, "[sweep] config"))
             _check_modules(base_cfg, self.agent)
-        protocol = self.protocol(data.get("protocol", {}), len(seeds), starts)
-        scenarios = self.scenarios(data.get("scenario"))
+        kw = f.protocol.model_dump(exclude_unset=True)
+        if "start_jitter" in kw:
+            kw["start_jitter"] = tuple(kw["start_jitter"])
+        protocol = Protocol(seeds=len(seeds), starts=sw.starts, **kw)
+        scenarios = self.scenarios(data["scenario"])
         points, swept = self.points(data.get("grid", {}), data.get("point", []))
         base = base_cfg.to_dict()
+        policies, backends = tuple(sw.policies), tuple(sw.backends)
         n = len(scenarios) * len(policies) * len(points) * len(seeds) * len(backends)
         if n > MAX_RUNS:
             raise MbaError(f"{self.src}: {n} runs (scenarios x policies x points x seeds x "
                            f"backends); allowed: at most {MAX_RUNS} in one sweep")
         configs = tuple(self.config(base, pt, k, policies) for k, pt in enumerate(points))
         canon = {k: v for k, v in data.items() if k not in ("grid", "point")}
-        canon["sweep"] = {k: v for k, v in sw.items() if k not in ("description", "agent")}
+        canon["sweep"] = {k: v for k, v in data.get("sweep", {}).items()
+                          if k not in ("description", "agent")}
         if self.agent != paper_declaration():     # the paper's: the digests of before
             canon["agent"] = self.agent.digest
         # the points in their order (a grid's keys in the file's order make them)
         canon["points"] = [list(p.items()) for p in points]
         digest = hashlib.sha256(_canonical({"sweep": canon, "files": self.files})).hexdigest()
-        return Sweep(self.src, desc, seeds, starts, policies, backends, tuple(learning),
-                     protocol, base, scenarios, points, configs, swept, digest[:16],
-                     self.text, self.agent)
+        return Sweep(self.src, sw.description, seeds, sw.starts, policies, backends,
+                     tuple(sw.learning), protocol, base, scenarios, points, configs, swept,
+                     digest[:16], self.text, self.agent)
 
     def declaration(self, value):
         """The agent every run trains: ``--agent``, else [sweep] agent, else the paper's."""
@@ -426,8 +510,6 @@ class _Reader:
             return load_declaration(self.agent_override)
         if value is None:
             return paper_declaration()
-        if not isinstance(value, str):
-            raise self.error("[sweep] agent", value, SWEEP_KEYS["agent"])
         if value in BUILTIN_AGENTS:
             return load_declaration(value)
         return load_declaration(self.path(value, "[sweep] agent", record=False))
@@ -439,101 +521,43 @@ class _Reader:
         if not p.is_absolute():
             p = self.base_dir / p
         if not p.is_file():
-            raise MbaError(f"{self.src}: {where} = {show_value(text)}: no such file (looked "
+            raise MbaError(f"{self.src}: {where} = {show(text)}: no such file (looked "
                            f"for {p}); allowed: a path relative to the sweep file")
         if record:
             self.files[text] = hashlib.sha256(p.read_bytes()).hexdigest()
         return p
 
-    def seeds(self, v):
-        if _is_int(v, 1) and v <= MAX_COUNT:
-            return tuple(range(v))
-        if isinstance(v, list) and 0 < len(v) <= MAX_COUNT and \
-                all(_is_int(s) and s < 2 ** 63 for s in v) and len(set(v)) == len(v):
-            return tuple(v)
-        raise self.error("[sweep] seeds", v, SWEEP_KEYS["seeds"])
-
-    @staticmethod
-    def policy(v):
-        try:
-            policy_decoder(v)
-            return True
-        except MbaError:
-            return False
-
-    def names(self, key, v, ok):
-        if not (isinstance(v, list) and v and all(isinstance(x, str) and ok(x) for x in v)
-                and len(set(v)) == len(v)):
-            raise self.error(f"[sweep] {key}", v, SWEEP_KEYS[key] + " (distinct, not empty)")
-        return tuple(v)
-
-    def protocol(self, t, seeds, starts):
-        if not isinstance(t, dict):
-            raise self.error("protocol", t, "a table [protocol]")
-        self.unknown("[protocol]", t, tuple(PROTOCOL_KEYS))
-        kw = {}
-        if "start_jitter" in t:
-            j = t["start_jitter"]
-            if not (isinstance(j, list) and len(j) == 2 and all(
-                    isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
-                    and x >= 0 for x in j)):
-                raise self.error("[protocol] start_jitter", j, PROTOCOL_KEYS["start_jitter"])
-            kw["start_jitter"] = (float(j[0]), float(j[1]))
-        for key in ("noise_sigma", "dropout"):
-            if key in t:
-                v = t[key]
-                if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
-                        v >= 0 and (key == "noise_sigma" and math.isfinite(v) or v < 1)):
-                    raise self.error(f"[protocol] {key}", v, PROTOCOL_KEYS[key])
-                kw[key] = float(v)
-        return Protocol(seeds=seeds, starts=starts, **kw)
-
     def scenarios(self, tables):
-        if not (isinstance(tables, list) and tables and all(isinstance(t, dict) for t in tables)):
-            raise MbaError(f"{self.src}: no [[scenario]] tables; allowed: one or more, each "
-                           "with name, file or family, and episodes")
+        """The validated ``[[scenario]]`` tables as entries; what needs more than one key
+        or the files is checked here."""
         out = []
         for i, t in enumerate(tables):
-            where = f"[[scenario]] number {i + 1}"
-            self.unknown(where, t, SCENARIO_KEYS)
+            where = ScenarioTable.label("scenario", i, t)
             kinds = [k for k in ("name", "file", "family") if k in t]
             if len(kinds) != 1:
                 raise MbaError(f"{self.src}: {where} names {' and '.join(kinds) or 'nothing'}; "
                                "allowed: exactly one of name (a built-in), file, family")
             kind = kinds[0]
             v = t[kind]
-            ep = t.get("episodes")
-            if not _is_int(ep) or ep > MAX_EPISODES:
-                raise self.error(f"{where} episodes", ep,
-                                 f"an integer 0..{MAX_EPISODES} (training episodes)")
-            starts = t.get("starts")
-            if starts is not None and (not _is_int(starts, 1) or starts > MAX_COUNT):
-                raise self.error(f"{where} starts", starts, f"an integer 1..{MAX_COUNT}")
+            ep, starts = t["episodes"], t.get("starts")
             if kind != "family" and ("train_maps" in t or "test_maps" in t):
                 raise MbaError(f"{self.src}: {where}: train_maps and test_maps belong to a "
                                "family of generated maps; allowed here: name or file, "
                                "episodes, starts")
             if kind == "name":
-                if v not in builtin_names():
-                    raise self.error(f"{where} name", v,
-                                     f"a built-in: {', '.join(builtin_names())}")
                 load_scenario(v)
                 out.append(ScenarioEntry(v, "builtin", v, ep, starts=starts))
             elif kind == "file":
-                if not isinstance(v, str):
-                    raise self.error(f"{where} file", v, "a path to a scenario file (.toml)")
-                path = self.path(v, f"{where} file")
+                path = self.path(v, f"{where}: file")
                 try:
                     load_scenario(path)
                 except WorldError as exc:
-                    raise MbaError(f"{self.src}: {where} file: {exc}") from None
+                    raise MbaError(f"{self.src}: {where}: file: {exc}") from None
                 out.append(ScenarioEntry(path.stem, "file", str(path), ep, starts=starts,
                                          sha256=self.files[v]))
             else:
-                if v not in FAMILIES:
-                    raise self.error(f"{where} family", v, ", ".join(FAMILIES))
-                tr = self.maps(f"{where} train_maps", t.get("train_maps"))
-                te = self.maps(f"{where} test_maps", t.get("test_maps"))
+                tr = self.maps(f"{where}: train_maps", t.get("train_maps"))
+                te = self.maps(f"{where}: test_maps", t.get("test_maps"))
                 if set(tr) & set(te):
                     raise MbaError(f"{self.src}: {where}: train_maps and test_maps overlap "
                                    f"(seeds {sorted(set(tr) & set(te))[:5]}); allowed: "
@@ -547,19 +571,14 @@ class _Reader:
         return tuple(out)
 
     def maps(self, where, v):
-        if isinstance(v, list) and len(v) == 2 and all(_is_int(x) for x in v) and \
-                v[0] < v[1] <= v[0] + MAX_COUNT and v[1] < 2 ** 63:
+        if v is not None and v[0] < v[1] <= v[0] + MAX_COUNT:
             return tuple(range(v[0], v[1]))
         raise self.error(where, v, f"[first, end]: map seeds first..end-1, 0 <= first < end, "
                                    f"at most {MAX_COUNT} maps")
 
     def points(self, grid, listed):
-        if not isinstance(grid, dict):
-            raise self.error("grid", grid, "a table [grid] of key = [values]")
-        if not (isinstance(listed, list) and all(isinstance(p, dict) for p in listed)):
-            raise self.error("point", listed, "tables [[point]] of key = value")
         for key, values in grid.items():
-            self.point_key(f"[grid] {show_value(key)}", key)
+            self.point_key(f"[grid] {show(key)}", key)
             if not (isinstance(values, list) and values):
                 raise self.error(f"[grid] {key}", values, "a list of one or more values")
             if len({json.dumps(v, sort_keys=True, default=str) for v in values}) != len(values):
@@ -572,7 +591,7 @@ class _Reader:
             if grid else []
         for i, pt in enumerate(listed):
             for key in pt:
-                self.point_key(f"[[point]] number {i + 1} {show_value(key)}", key)
+                self.point_key(f"[[point]] number {i + 1} {show(key)}", key)
         points = combos + [dict(p) for p in listed]
         if not points:
             points = [{}]

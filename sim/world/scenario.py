@@ -34,11 +34,15 @@ allowed.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
+from typing import Annotated, Literal, Union
 
+from pydantic import AfterValidator, BeforeValidator, Field
+
+from hdl.contract.validation import (Allowed, Table, Unit, fail, mistake, number_text,
+                                     parse_toml, read_text, show, validate)
 from .errors import WorldError
 from .geometry import (box_corners, point_in_polygon, polygons_overlap,
                        wall_rectangles)
@@ -47,6 +51,7 @@ from .robot import RobotParams, footprint_world
 __all__ = [
     "TASKS", "BUMP_MODES", "BUILTIN_SCENARIOS", "Wall", "Box", "Scenario",
     "load_scenario", "parse_scenario", "scenario_from_dict", "builtin_names", "make_scenario",
+    "ScenarioFile",
 ]
 
 #: The tasks a run can have (the paper's experiments, Sec. VI).
@@ -58,32 +63,6 @@ BUMP_MODES = ("backward", "rewind", "none")
 BUILTIN_SCENARIOS = ("open_place", "corridor", "simple_workspace", "two_rooms")
 
 DEFAULT_WALL_THICKNESS = 10.0
-
-_TOP_KEYS = {
-    "name": "a string",
-    "description": "a string",
-    "world": "a table [world]",
-    "robot": "a table [robot]",
-    "goal": "a table [goal]",
-    "run": "a table [run]",
-    "sensors": "an optional table [sensors]",
-}
-_REQUIRED = {
-    "": ("name", "description", "world", "robot", "goal", "run"),
-    "world": ("size",),
-    "robot": ("start", "heading"),
-    "goal": ("position", "radius"),
-    "run": ("task", "max_steps"),
-    "sensors": (),
-}
-_SECTION_KEYS = {
-    "world": ("size", "walls", "boxes", "wall_thickness"),
-    "robot": ("start", "heading", "phi"),
-    "goal": ("position", "radius"),
-    "run": ("task", "max_steps", "bump_mode"),
-    "sensors": ("noise_sigma", "dropout"),
-}
-
 
 @dataclass(frozen=True)
 class Wall:
@@ -282,7 +261,7 @@ def load_scenario(spec):
     try:
         exists, is_dir = path.exists(), path.is_dir()
     except (OSError, ValueError) as exc:   # a name too long, a NUL byte
-        raise WorldError(f"scenario {_show(text)}: not a usable file name "
+        raise WorldError(f"scenario {show(text)}: not a usable file name "
                          f"({getattr(exc, 'strerror', None) or exc}); allowed: a path to a "
                          f".toml file or one of {', '.join(names)}") from None
     if text in names and not exists:
@@ -294,16 +273,7 @@ def load_scenario(spec):
             f"allowed: a path to a .toml file or one of {', '.join(names)}")
     if is_dir:
         raise WorldError(f"scenario '{text}' is a directory; allowed: a .toml file or a built-in name")
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise WorldError(f"{text}: cannot read the scenario file ({exc.strerror})") from None
-    try:
-        content = raw.decode("utf-8-sig")      # a byte order mark is allowed
-    except UnicodeDecodeError as exc:
-        raise WorldError(f"{text}: not a UTF-8 text file (byte {exc.start}); allowed: a TOML "
-                         "scenario file") from None
-    return parse_scenario(content, source=text)
+    return parse_scenario(read_text(path, "scenario", WorldError), source=text)
 
 
 def parse_scenario(text, source="<string>"):
@@ -320,17 +290,7 @@ def parse_scenario(text, source="<string>"):
     -------
     Scenario
     """
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise WorldError(f"{source}: TOML syntax error: {exc}") from None
-    except RecursionError:
-        raise WorldError(f"{source}: TOML that this reader cannot take: arrays or tables "
-                         "nested too deeply; allowed: a scenario file (docs/world.md)") from None
-    except ValueError as exc:      # an integer of more than 4300 digits
-        raise WorldError(f"{source}: TOML that this reader cannot take: "
-                         f"{str(exc).split(';')[0]}") from None
-    return scenario_from_dict(data, source=source)
+    return scenario_from_dict(parse_toml(text, source, "scenario", WorldError), source=source)
 
 
 def scenario_from_dict(data, source="<dict>"):
@@ -346,7 +306,9 @@ def scenario_from_dict(data, source="<dict>"):
     -------
     Scenario
     """
-    return _Validator(source).scenario(data)
+    sc = _scenario(validate(ScenarioFile, data, source, WorldError), source)
+    _geometry(sc, data, RobotParams())
+    return sc
 
 
 def make_scenario(*, name="custom", description="", size=(1200.0, 1200.0), walls=(),
@@ -405,272 +367,179 @@ def make_scenario(*, name="custom", description="", size=(1200.0, 1200.0), walls
 #: The largest coordinate or length a scenario may give, in cm (10 km; the robot is
 #: 120 cm long, its range finders reach 660 cm).
 MAX_CM = 1e6
+_CM = number_text(MAX_CM)
+
+Point = Annotated[list[Annotated[float, Field(ge=-MAX_CM, le=MAX_CM)]],
+                  Field(min_length=2, max_length=2),
+                  Allowed(f"[x, y], two numbers in cm from -{_CM} to {_CM}")]
+Extent = Annotated[list[Annotated[float, Field(gt=0, le=MAX_CM)]],
+                   Field(min_length=2, max_length=2),
+                   Allowed(f"[width, height], two numbers in cm: width > 0 and height > 0, "
+                           f"at most {_CM}")]
+Length = Annotated[float, Field(gt=0, le=MAX_CM), Unit("cm")]
+Degrees = Annotated[float, Unit("degrees")]
 
 
-def _show(value, depth=0):
-    """A value as TOML-ish text for an error message, kept short (and on one line)."""
-    if depth > 5:
-        return "..."
-    if isinstance(value, str):
-        text = repr(value[:80])
-    elif isinstance(value, bool):
-        text = "true" if value else "false"
-    elif isinstance(value, int) and value.bit_length() > 128:
-        text = f"<an integer of {len(str(value))} digits>" if value.bit_length() < 14000 \
-            else "<a huge integer>"
-    elif isinstance(value, dict):
-        items = list(value.items())[:8]
-        text = "{" + ", ".join(f"{_key(k)} = {_show(v, depth + 1)}" for k, v in items) + "}"
-    elif isinstance(value, (list, tuple)):
-        text = "[" + ", ".join(_show(v, depth + 1) for v in value[:8]) + "]"
-    elif isinstance(value, float) and value.is_integer():
-        text = str(int(value))
-    else:
-        text = str(value)
-    return text if len(text) <= 60 else text[:57] + "..."
+def _no_repeats(points):
+    for j in range(1, len(points)):
+        if points[j] == points[j - 1]:
+            raise mistake("repeats the point before it", "consecutive points that differ",
+                          key=(j,), value=points[j])
+    return points
 
 
-def _key(key):
-    """A TOML key for a message (inside quotes): as is if it is plain, else escaped, and
-    shortened."""
-    text = str(key)
-    if not text.isprintable():
-        text = repr(text)[1:-1]
-    return text if len(text) <= 60 else text[:57] + "..."
+def _nonblank(text):
+    if not text.strip():
+        raise ValueError("empty")
+    return text
 
 
-def _is_number(v):
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        return False
-    try:
-        return math.isfinite(v)
-    except OverflowError:      # an integer too large for a float
-        return False
+class WallTable(Table):
+    """A thick wall along a polyline; written as its points alone, it has the world's
+    wall_thickness."""
+
+    shorthand = "points"
+    points: Annotated[list[Point], Field(min_length=2), AfterValidator(_no_repeats),
+                      Allowed("a polyline of at least two [x, y] points (cm)")]
+    """The polyline's vertices [x, y], cm."""
+    thickness: Length = Field(None, json_schema_extra=lambda s: s.pop("default"))
+    """Thickness, cm, centred on the polyline (default: [world] wall_thickness)."""
 
 
-class _Validator:
-    def __init__(self, source):
-        self.source = source
-
-    def fail(self, where, message):
-        prefix = f"{self.source}: " + (f"{where} " if where else "")
-        raise WorldError(prefix + message)
-
-    # -- structure
-    def keys(self, table, section):
-        allowed = _SECTION_KEYS[section] if section else tuple(_TOP_KEYS)
-        where = f"in [{section}]" if section else "at the top level"
-        for key in table:
-            if key not in allowed:
-                self.fail("", f"unknown key '{_key(key)}' {where}; allowed: {', '.join(allowed)}")
-        for key in _REQUIRED[section]:
-            if key not in table:
-                if section:
-                    self.fail(f"[{section}]", f"is missing key '{key}'; required: "
-                              f"{', '.join(_REQUIRED[section])}")
-                self.fail("", f"missing {_TOP_KEYS[key]} ('{key}'); required at the top level: "
-                          f"{', '.join(_REQUIRED[''])}")
-
-    def table(self, data, key):
-        value = data.get(key, {})
-        if not isinstance(value, dict):
-            self.fail("", f"'{key}' must be a table [{key}], got {_show(value)}")
-        self.keys(value, key)
-        return value
-
-    # -- values
-    def string(self, value, where):
-        if not isinstance(value, str):
-            self.fail(where, f"must be a string, got {_show(value)}")
-        return value
-
-    def number(self, value, where, lo=None, hi=None, lo_open=False, unit="", cap=None):
-        """A finite number within [lo, hi] (``lo_open``: above lo) and at most ``cap``
-        (a sanity bound, reported on its own)."""
-        if not _is_number(value):
-            self.fail(where, f"must be a number{unit}, got {_show(value)}")
-        value = float(value)
-        if cap is not None and value > cap:
-            self.fail(where, f"= {_show(value)} is out of range; allowed: value <= "
-                      f"{_show(float(cap))}{unit}")
-        bad_lo = lo is not None and (value <= lo if lo_open else value < lo)
-        bad_hi = hi is not None and value > hi
-        if bad_lo or bad_hi:
-            if lo is not None and hi is not None:
-                rng = f"{_show(float(lo))} {'<' if lo_open else '<='} value <= {_show(float(hi))}"
-            elif lo is not None:
-                rng = f"value {'>' if lo_open else '>='} {_show(float(lo))}"
-            else:
-                rng = f"value <= {_show(float(hi))}"
-            self.fail(where, f"= {_show(value)} is out of range; allowed: {rng}{unit}")
-        return value
-
-    def integer(self, value, where, lo=1):
-        if isinstance(value, bool) or not isinstance(value, int):
-            self.fail(where, f"must be a whole number >= {lo}, got {_show(value)}")
-        if value < lo:
-            self.fail(where, f"= {value} is out of range; allowed: a whole number >= {lo}")
-        return int(value)
-
-    def point(self, value, where, what="[x, y], two numbers in cm"):
-        if (not isinstance(value, list) or len(value) != 2
-                or not all(_is_number(v) for v in value)):
-            self.fail(where, f"must be {what}, got {_show(value)}")
-        if not all(-MAX_CM <= v <= MAX_CM for v in value):
-            self.fail(where, f"= {_show(value)} is out of range; allowed: numbers from "
-                      f"{_show(-MAX_CM)} to {_show(MAX_CM)} (cm)")
-        return (float(value[0]), float(value[1]))
-
-    def choice(self, value, where, allowed):
-        if not isinstance(value, str) or value not in allowed:
-            self.fail(where, f"= {_show(value)} is not allowed; allowed: {', '.join(allowed)}")
-        return value
-
-    # -- the scenario
-    def scenario(self, data):
-        if not isinstance(data, dict):
-            self.fail("", "must be a TOML document (a table)")
-        self.keys(data, "")
-        name = self.string(data["name"], "name")
-        if not name.strip():
-            self.fail("name", "must not be empty")
-        description = self.string(data["description"], "description")
-
-        world = self.table(data, "world")
-        size = self.point(world["size"], "[world] size", "[width, height], two numbers in cm")
-        if size[0] <= 0 or size[1] <= 0:
-            self.fail("[world] size", f"= {_show(list(size))} is out of range; allowed: "
-                      "width > 0 and height > 0 (cm)")
-        default_t = DEFAULT_WALL_THICKNESS
-        if "wall_thickness" in world:
-            default_t = self.number(world["wall_thickness"], "[world] wall_thickness",
-                                    lo=0, lo_open=True, cap=MAX_CM, unit=" (cm)")
-        walls = self.walls(world.get("walls", []), default_t)
-        boxes = self.boxes(world.get("boxes", []))
-
-        robot = self.table(data, "robot")
-        start = self.point(robot["start"], "[robot] start")
-        heading = self.number(robot["heading"], "[robot] heading", unit=" (degrees)")
-        params = RobotParams()
-        phi = 0.0
-        if "phi" in robot:
-            phi = self.number(robot["phi"], "[robot] phi", lo=-params.phi_max, hi=params.phi_max,
-                              unit=" (degrees)")
-
-        goal_t = self.table(data, "goal")
-        goal = self.point(goal_t["position"], "[goal] position")
-        radius = self.number(goal_t["radius"], "[goal] radius", lo=0, lo_open=True, cap=MAX_CM,
-                             unit=" (cm)")
-
-        run = self.table(data, "run")
-        task = self.choice(run["task"], "[run] task", TASKS)
-        max_steps = self.integer(run["max_steps"], "[run] max_steps")
-        bump_mode = "backward"
-        if "bump_mode" in run:
-            bump_mode = self.choice(run["bump_mode"], "[run] bump_mode", BUMP_MODES)
-
-        sensors = self.table(data, "sensors")
-        noise = 0.0
-        dropout = 0.0
-        if "noise_sigma" in sensors:
-            noise = self.number(sensors["noise_sigma"], "[sensors] noise_sigma", lo=0, cap=MAX_CM,
-                                unit=" (cm)")
-        if "dropout" in sensors:
-            dropout = self.number(sensors["dropout"], "[sensors] dropout", lo=0, hi=1)
-            if dropout >= 1:
-                self.fail("[sensors] dropout", "= 1 is out of range; allowed: 0 <= value < 1")
-
-        sc = Scenario(name=name, description=description, size=size, walls=walls, boxes=boxes,
-                      start=start, heading=heading, phi=phi, goal=goal, goal_radius=radius,
-                      task=task, max_steps=max_steps, bump_mode=bump_mode, noise_sigma=noise,
-                      dropout=dropout, sensors_given="sensors" in data, source=self.source)
-        self.geometry(sc, params)
-        return sc
-
-    def walls(self, value, default_t):
-        where = "[world] walls"
-        if not isinstance(value, list):
-            self.fail(where, f"must be a list of polylines [[x, y], ...], got {_show(value)}")
-        out = []
-        for i, item in enumerate(value):
-            w = f"[world] walls[{i}]"
-            thickness = default_t
-            if isinstance(item, dict):
-                for key in item:
-                    if key not in ("points", "thickness"):
-                        self.fail("", f"unknown key '{_key(key)}' in {w}; allowed: points, "
-                                  "thickness")
-                if "points" not in item:
-                    self.fail(w, "is missing key 'points'; required: points, optional: thickness")
-                if "thickness" in item:
-                    thickness = self.number(item["thickness"], f"{w}.thickness", lo=0,
-                                            lo_open=True, cap=MAX_CM, unit=" (cm)")
-                pts = item["points"]
-            else:
-                pts = item
-            if not isinstance(pts, list) or len(pts) < 2:
-                self.fail(w, "must be a polyline of at least two [x, y] points (cm), "
-                          f"got {_show(pts)}")
-            points = tuple(self.point(p, f"{w}[{j}]") for j, p in enumerate(pts))
-            for j in range(len(points) - 1):
-                if points[j] == points[j + 1]:
-                    self.fail(f"{w}[{j + 1}]", f"repeats the point {_show(list(points[j]))}; "
-                              "allowed: consecutive points that differ")
-            out.append(Wall(points=points, thickness=thickness))
-        return tuple(out)
-
-    def boxes(self, value):
-        where = "[world] boxes"
-        if not isinstance(value, list):
-            self.fail(where, "must be a list of tables { center = [x, y], size = [w, h], "
-                      f"angle = 0 }}, got {_show(value)}")
-        out = []
-        for i, item in enumerate(value):
-            w = f"[world] boxes[{i}]"
-            if not isinstance(item, dict):
-                self.fail(w, "must be a table { center = [x, y], size = [w, h], angle = 0 }, "
-                          f"got {_show(item)}")
-            for key in item:
-                if key not in ("center", "size", "angle"):
-                    self.fail("", f"unknown key '{_key(key)}' in {w}; allowed: center, size, "
-                              "angle")
-            for key in ("center", "size"):
-                if key not in item:
-                    self.fail(w, f"is missing key '{key}'; required: center, size; optional: angle")
-            center = self.point(item["center"], f"{w}.center")
-            size = self.point(item["size"], f"{w}.size", "[width, height], two numbers in cm")
-            if size[0] <= 0 or size[1] <= 0:
-                self.fail(f"{w}.size", f"= {_show(list(size))} is out of range; allowed: "
-                          "width > 0 and height > 0 (cm)")
-            angle = 0.0
-            if "angle" in item:
-                angle = self.number(item["angle"], f"{w}.angle", unit=" (degrees)")
-            out.append(Box(center=center, size=size, angle=angle))
-        return tuple(out)
-
-    def geometry(self, sc, params):
-        w, h = sc.size
-        gx, gy = sc.goal
-        if not (0 < gx < w and 0 < gy < h):
-            self.fail("[goal] position", f"= {_show(list(sc.goal))} is outside the world; allowed: "
-                      f"0 < x < {_show(w)} and 0 < y < {_show(h)} ([world] size)")
-        polys = sc.obstacle_polygons()
-        for label, poly in polys:
-            if point_in_polygon(sc.goal, poly):
-                self.fail("[goal] position", f"= {_show(list(sc.goal))} is inside the obstacle "
-                          f"[world] {label}; allowed: a point in free space")
-        body = footprint_world(sc.start[0], sc.start[1], math.radians(sc.heading), params)
-        pose = f"= {_show(list(sc.start))} with heading {_show(sc.heading)}"
-        if body[:, 0].min() < 0 or body[:, 1].min() < 0 or body[:, 0].max() > w \
-                or body[:, 1].max() > h:
-            self.fail("[robot] start", f"{pose} puts the car's {_show(params.length)} x "
-                      f"{_show(params.width)} cm body (start = rear-axle midpoint) partly outside "
-                      f"the world; allowed: the whole body inside [0, {_show(w)}] x [0, {_show(h)}]")
-        for label, poly in polys:
-            if polygons_overlap(body, poly):
-                self.fail("[robot] start", f"{pose} puts the car inside the obstacle [world] "
-                          f"{label}; allowed: a pose whose {_show(params.length)} x "
-                          f"{_show(params.width)} cm body (start = rear-axle midpoint) touches no "
-                          "wall or box")
+def _wall_table(value):
+    return {"points": value} if isinstance(value, list) else value
 
 
+class BoxTable(Table):
+    """A rectangular obstacle."""
+
+    center: Point
+    """Centre [x, y], cm."""
+    size: Extent
+    """[width, height] before rotation, cm."""
+    angle: Degrees = 0.0
+    """Rotation, degrees counter-clockwise."""
+
+
+class WorldTable(Table):
+    """[world]: the room, its walls and its boxes."""
+
+    size: Extent
+    """[width, height] of the world, cm; the outer boundary is a wall."""
+    walls: Annotated[list[Annotated[WallTable, BeforeValidator(
+        _wall_table, json_schema_input_type=Union[list[Point], WallTable])]],
+        Allowed("a list of polylines [[x, y], ...] (cm) or tables { points = [[x, y], ...], "
+                "thickness = T }")] = []
+    """Polylines of [x, y] points, or { points = [[x, y], ...], thickness = 20 }."""
+    boxes: Annotated[list[BoxTable], Allowed("a list of tables { center = [x, y], size = "
+                                             "[w, h], angle = 0 }")] = []
+    """Boxes { center = [x, y], size = [w, h], angle = 0 }."""
+    wall_thickness: Length = DEFAULT_WALL_THICKNESS
+    """Default thickness of the walls, cm."""
+
+
+class RobotTable(Table):
+    """[robot]: the start pose."""
+
+    start: Point
+    """Start of the rear-axle midpoint [x, y], cm."""
+    heading: Degrees
+    """Start heading, degrees: 0 = +x, counter-clockwise."""
+    phi: Annotated[float, Field(ge=-RobotParams().phi_max, le=RobotParams().phi_max),
+                   Unit("degrees")] = 0.0
+    """Initial front-wheel angle, degrees, > 0 = right."""
+
+
+class GoalTable(Table):
+    """[goal]: where the run ends."""
+
+    position: Point
+    """The goal's centre [x, y], cm, in free space inside the world."""
+    radius: Length
+    """Reaching within this distance of the goal ends the run, cm."""
+
+
+class RunTable(Table):
+    """[run]: the task and its length."""
+
+    task: Literal[TASKS]
+    """The paper's experiment: goal_seeking, cruise or safety_ensurance."""
+    max_steps: Annotated[int, Field(ge=1)]
+    """Control cycles before the run is cut off."""
+    bump_mode: Literal[BUMP_MODES] = "backward"
+    """What a bump does: backward (the robot's model), rewind (100 cycles), none."""
+
+
+class SensorsTable(Table):
+    """[sensors]: the range finders' noise (given: the evaluation protocol keeps it)."""
+
+    noise_sigma: Annotated[float, Field(ge=0, le=MAX_CM), Unit("cm")] = 0.0
+    """Gaussian noise on every reading, cm."""
+    dropout: Annotated[float, Field(ge=0, lt=1)] = 0.0
+    """The probability that a reading is lost (it reads 660)."""
+
+
+class ScenarioFile(Table):
+    """A scenario file: a world, a start pose, a goal and a task (docs/world.md)."""
+
+    name: Annotated[str, AfterValidator(_nonblank), Allowed("a non-empty string")]
+    """The scenario's name."""
+    description: str
+    """One line about it."""
+    world: WorldTable
+    """The room."""
+    robot: RobotTable
+    """The start pose."""
+    goal: GoalTable
+    """The goal."""
+    run: RunTable
+    """The task."""
+    sensors: SensorsTable = Field(None, json_schema_extra=lambda s: s.pop("default"))
+    """Optional: the range finders' noise and dropout."""
+
+
+def _scenario(f, source):
+    """The :class:`Scenario` of a validated file."""
+    w = f.world
+    walls = tuple(Wall(points=tuple((x, y) for x, y in wl.points),
+                       thickness=w.wall_thickness if wl.thickness is None else wl.thickness)
+                  for wl in w.walls)
+    boxes = tuple(Box(center=tuple(b.center), size=tuple(b.size), angle=b.angle)
+                  for b in w.boxes)
+    sensors = f.sensors or SensorsTable()
+    return Scenario(name=f.name, description=f.description, size=tuple(w.size), walls=walls,
+                    boxes=boxes, start=tuple(f.robot.start), heading=f.robot.heading,
+                    phi=f.robot.phi, goal=tuple(f.goal.position), goal_radius=f.goal.radius,
+                    task=f.run.task, max_steps=f.run.max_steps, bump_mode=f.run.bump_mode,
+                    noise_sigma=sensors.noise_sigma, dropout=sensors.dropout,
+                    sensors_given=f.sensors is not None, source=source)
+
+
+def _geometry(sc, data, params):
+    """The checks that need the whole scenario: the goal in free space inside the world,
+    the car's body clear of the boundary and the obstacles."""
+    def bad(loc, value, problem, allowed):
+        fail(sc.source, ScenarioFile, data, loc, value, allowed, problem, error=WorldError)
+
+    w, h = sc.size
+    gx, gy = sc.goal
+    if not (0 < gx < w and 0 < gy < h):
+        bad(("goal", "position"), list(sc.goal), "is outside the world",
+            f"0 < x < {number_text(w)} and 0 < y < {number_text(h)} ([world] size)")
+    polys = sc.obstacle_polygons()
+    for label, poly in polys:
+        if point_in_polygon(sc.goal, poly):
+            bad(("goal", "position"), list(sc.goal), f"is inside the obstacle [world] {label}",
+                "a point in free space")
+    body = footprint_world(sc.start[0], sc.start[1], math.radians(sc.heading), params)
+    car = (f"{number_text(params.length)} x {number_text(params.width)} cm body (start = "
+           "rear-axle midpoint)")
+    pose = f"with heading {number_text(sc.heading)} puts the car"
+    if body[:, 0].min() < 0 or body[:, 1].min() < 0 or body[:, 0].max() > w \
+            or body[:, 1].max() > h:
+        bad(("robot", "start"), list(sc.start), f"{pose}'s {car} partly outside the world",
+            f"the whole body inside [0, {number_text(w)}] x [0, {number_text(h)}]")
+    for label, poly in polys:
+        if polygons_overlap(body, poly):
+            bad(("robot", "start"), list(sc.start), f"{pose} inside the obstacle [world] "
+                f"{label}", f"a pose whose {car} touches no wall or box")

@@ -165,7 +165,7 @@ BAD = [
      "module goal_seeking: ranges has 1 pairs for 2 inputs"),
     (edit("ranges = [[-90, 90], [-40, 40]]", "ranges = [[-90, 90], [-40, 40000]]"),
      "module goal_seeking: ranges[1] = [-40, 40000] is out of range"),
-    (edit(GS, GS + '\ncolour = "red"'), "module goal_seeking: unknown field 'colour'"),
+    (edit(GS, GS + '\ncolour = "red"'), "unknown key 'colour' in module goal_seeking"),
     (edit(GS, 'name = "goal_seeking"\nkind = "primative"'),
      "module goal_seeking: kind = 'primative' is not allowed; allowed: primitive, composition"),
     (edit('reward = { rule = "change", quantity = "alpha + phi" }',
@@ -173,10 +173,11 @@ BAD = [
      "module goal_seeking: reward.rule = 'better' is not allowed; allowed: change, "
      "expected_output"),
     (edit('reward = { rule = "change", quantity = "alpha + phi" }', 'reward = { rule = "change" }'),
-     "module goal_seeking: reward.quantity is missing"),
+     "missing key 'quantity' in module goal_seeking: reward"),
     (edit('reward = { rule = "change", quantity = "alpha + phi" }',
           'reward = { rule = "change", quantity = "alpha + phi", sharpness = 2 }'),
-     "module goal_seeking: reward.sharpness is not allowed with rule 'change'"),
+     "unknown key 'sharpness' in module goal_seeking: reward; allowed: rule, quantity, "
+     "tolerance"),
     (edit('expected = "sign(rho1 - SD)"', ""),
      "module cruise: reward.rule = 'expected_output' needs the module's expected value"),
     (edit('reward = { rule = "change", quantity = "alpha + phi" }',
@@ -211,7 +212,7 @@ BAD = [
      "module cruise: children = ['obstacle_avoiding'] is not allowed; allowed: a list of 2 "
      "module names (mixer pair)"),
     (edit(GS, GS + '\nchildren = ["cruise", "obstacle_avoiding"]'),
-     "module goal_seeking: children is not allowed for a primitive"),
+     "unknown key 'children' in module goal_seeking; allowed: name, kind, doc, inputs"),
     (edit('name = "vacancy_pursuing"', 'name = "obstacle_avoiding"'),
      "module obstacle_avoiding is declared twice"),
     (edit('root = "safety_ensurance"', 'root = "cruise"'),
@@ -221,13 +222,13 @@ BAD = [
     (edit(GS, GS + "\nlearning = { neurons = 100000 }"),
      "module goal_seeking: learning: neurons must be between 2 and 1024, not 100000"),
     (edit(GS, GS + "\nlearning = { betta = 0.1 }"),
-     "module goal_seeking: learning unknown key 'betta'"),
+     "unknown key 'betta' in module goal_seeking: learning"),
     (edit(GS, GS + "\nlearning = { beta = 2.0 }"),
-     "module goal_seeking: learning beta = 2.0 is not allowed; allowed: a number in (0, 1]"),
-    (edit('[agent]', '[agnet]'), "unknown key 'agnet'; allowed: [agent], [[module]]"),
+     "module goal_seeking: learning.beta = 2.0 is not allowed; allowed: a number > 0 and <= 1"),
+    (edit('[agent]', '[agnet]'), "unknown key 'agnet' at the top level; allowed: [agent], [[module]]"),
     (edit('name = "goal_seeking"', 'name = "goal seeking"'),
      "module 1: name = 'goal seeking' is not allowed; allowed: an identifier"),
-    ("[agent]\nname = 'empty'\n", "no modules; allowed: one [[module]] table per module"),
+    ("[agent]\nname = 'empty'\n", "missing key 'module' at the top level; required: module"),
     (edit('expected = "clip(-alpha, -40, 40)"', 'expected = "' + "-" * 600 + 'alpha"'),
      "module goal_seeking: expected = '------"),
     (edit('expected = "clip(-alpha, -40, 40)"', 'expected = "' + "alpha and " * 400 + 'phi"'),
@@ -240,9 +241,9 @@ BAD = [
      "allowed: 2 different modules"),
     (BASE + "".join(f'\n[[module]]\nname = "extra{k}"\nkind = "primitive"\ninputs = ["phi"]\n'
                     f'ranges = [[-40, 40]]\nreward = {{ rule = "change", quantity = "phi" }}\n'
-                    for k in range(11)), "16 modules; allowed: 1 to 15"),
+                    for k in range(11)), "module has 16 items; allowed: 1 to 15 [[module]] tables"),
     (edit(GS, GS + "\nlearning = { ranges = [[0, 1]] }"),
-     "module goal_seeking: learning unknown key 'ranges'"),
+     "unknown key 'ranges' in module goal_seeking: learning"),
     (edit("[agent]", "[agent"), "not valid TOML"),
 ]
 
