@@ -22,6 +22,7 @@ from hdl.contract.fileio import (FORCE_HELP, GIF, PICTURE, PNG, WAVES, check_out
                                  check_overwrite, json_kind, lines_kind)
 from .cosim import cli as cosim_cli
 from .cosim.runner import add_sim_verilog_option
+from . import schema_cli
 from .world.errors import WorldError
 
 #: What the command turns into one error line.
@@ -46,6 +47,7 @@ def build_parser():
     cosim_cli.register(sub)
     hdl_cli.register(sub)
     register(sub)
+    schema_cli.register(sub)
     _agent_hardware_options(sub)
     return parser
 

@@ -377,6 +377,7 @@ Extent = Annotated[list[Annotated[float, Field(gt=0, le=MAX_CM)]],
                    Allowed(f"[width, height], two numbers in cm: width > 0 and height > 0, "
                            f"at most {_CM}")]
 Length = Annotated[float, Field(gt=0, le=MAX_CM), Unit("cm")]
+Polyline = Annotated[list[Point], Field(min_length=2)]
 Degrees = Annotated[float, Unit("degrees")]
 
 
@@ -399,7 +400,7 @@ class WallTable(Table):
     wall_thickness."""
 
     shorthand = "points"
-    points: Annotated[list[Point], Field(min_length=2), AfterValidator(_no_repeats),
+    points: Annotated[Polyline, AfterValidator(_no_repeats),
                       Allowed("a polyline of at least two [x, y] points (cm)")]
     """The polyline's vertices [x, y], cm."""
     thickness: Length = Field(None, json_schema_extra=lambda s: s.pop("default"))
@@ -427,7 +428,7 @@ class WorldTable(Table):
     size: Extent
     """[width, height] of the world, cm; the outer boundary is a wall."""
     walls: Annotated[list[Annotated[WallTable, BeforeValidator(
-        _wall_table, json_schema_input_type=Union[list[Point], WallTable])]],
+        _wall_table, json_schema_input_type=Union[Polyline, WallTable])]],
         Allowed("a list of polylines [[x, y], ...] (cm) or tables { points = [[x, y], ...], "
                 "thickness = T }")] = []
     """Polylines of [x, y] points, or { points = [[x, y], ...], thickness = 20 }."""
