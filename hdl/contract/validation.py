@@ -373,11 +373,11 @@ def _message(model, data, err):
         table = p.model or _model(p.ann)
         if kind == "extra_forbidden":
             keys = _keys(table, top=not p.text()) if table else ["none"]
-            return (f"unknown key {show(show_key(loc[-1]))} {p.table_text()}; allowed: "
+            return (f"unknown key '{show_key(loc[-1])}' {p.table_text()}; allowed: "
                     f"{', '.join(keys)}")
         req = [f.alias or n for n, f in table.model_fields.items() if f.is_required()] \
             if table else [loc[-1]]
-        return f"missing key {show(loc[-1])} {p.table_text()}; required: {', '.join(req)}"
+        return f"missing key '{show_key(loc[-1])}' {p.table_text()}; required: {', '.join(req)}"
     p = _walk(model, data, loc)
     last = loc[-1] if loc else None
     if p.header and not p.path and not p.label:        # a table's key given a value
