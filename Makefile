@@ -39,10 +39,14 @@ test: install
 	$(BIN)/lint-imports --no-logo --no-cache
 	SIM=$(SIM) $(BIN)/python -m pytest -q -n 2
 
+# The benchmarks' figures (bench/README.md); the simulators' own output goes to BENCH_LOG.
+BENCH_LOG ?= runs/bench-tools.log
 bench: install
-	$(BIN)/python bench/bench_decoder.py
-	$(BIN)/python bench/bench_world.py
-	$(BIN)/python bench/bench_cosim.py --steps 300
+	@mkdir -p $(dir $(BENCH_LOG)) && : > $(BENCH_LOG)
+	@echo "make bench: the simulators' output goes to $(BENCH_LOG)"
+	@MBA_TOOL_LOG=$(abspath $(BENCH_LOG)) $(BIN)/python bench/speed/decoder.py
+	@MBA_TOOL_LOG=$(abspath $(BENCH_LOG)) $(BIN)/python bench/speed/world.py
+	@MBA_TOOL_LOG=$(abspath $(BENCH_LOG)) $(BIN)/python bench/speed/cosim.py --steps 300
 
 clean:
 	rm -rf runs sim_build build .pytest_cache .import_linter_cache

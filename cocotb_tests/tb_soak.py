@@ -1,6 +1,6 @@
 """Soak: long seeded random streams, RTL against the golden model, counting mismatches.
 
-Run by ``bench/soak_rtl.py`` (not in CI). Each stream resets the decoder, draws random
+Run by ``bench/soak/rtl.py`` (not in CI). Each stream resets the decoder, draws random
 learning constants and a random mix of clusters and noise, and decodes in lockstep
 with the model; a mismatch ends its stream and is counted. Writes a JSON summary to
 ``$MBA_SOAK_OUT``.

@@ -79,7 +79,7 @@ def _runner(sim):
         # (designs that Verilator splits into several files need it) and the C++20 and
         # coroutine flags of --timing; a variable in MAKEFLAGS acts as a command-line
         # definition for the runner's `make`. -O2 instead of verilated.mk's -Os: the
-        # model evaluates a cycle in ~0.7 us instead of ~1.1 (bench/tb_cycle_rate.py).
+        # model evaluates a cycle in ~0.7 us instead of ~1.1 (bench/speed/tb_cycle_rate.py).
         for flag in ("CFG_CXXFLAGS_PCH_I=-include", "CFG_CXXFLAGS_STD=-std=gnu++20",
                      "CFG_CXXFLAGS_COROUTINES=-fcoroutines", "OPT_FAST=-O2",
                      "OPT_GLOBAL=-O2"):
@@ -197,7 +197,7 @@ def build(params, sim="icarus", *, build_root=None, waves=False, verilog_fn=None
         args = ["-Wno-fatal", "--x-assign", "0", "--x-initial", "0", "--no-public-flat-rw",
                 str(vlt)] + (["--timing"] if hdl_clock else [])
         cocotb_waves = waves
-    with _no_waves_env():
+    with _no_waves_env(), tool_output():
         runner.build(sources=sources, hdl_toplevel=toplevel, build_dir=build_dir,
                      timescale=("1ns", "1ps"), build_args=args, always=True,
                      waves=cocotb_waves)
@@ -235,12 +235,42 @@ def run(built, test_module, *, test_dir, testcase=None, extra_env=None, waves=Fa
 def _test(built, test_module, env, testcase, waves, seed):
     waves = waves and built.runner._mba_waves     # our dump module (see build) writes it
     plusargs = []
-    with _no_waves_env():
+    with _no_waves_env(), tool_output():
         return built.runner.test(test_module=test_module, hdl_toplevel=built.toplevel,
                                  test_dir=str(built.build_dir),
                                  build_dir=str(built.build_dir), testcase=testcase,
                                  extra_env=env, waves=waves, seed=seed, plusargs=plusargs,
                                  timescale=("1ns", "1ps"))
+
+
+#: Environment variable: a file that the simulators' own output (compiler messages,
+#: cocotb's banner and log) is appended to instead of this process's terminal
+#: (``make bench`` sets it, so that the benchmarks print their figures alone).
+TOOL_LOG_ENV = "MBA_TOOL_LOG"
+
+
+@contextlib.contextmanager
+def tool_output():
+    """While a simulator builds or runs: its output (file descriptors 1 and 2, which
+    its subprocesses inherit) to the file that ``$MBA_TOOL_LOG`` names, if set."""
+    path = os.environ.get(TOOL_LOG_ENV)
+    if not path:
+        yield
+        return
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    with open(path, "a") as log:
+        os.dup2(log.fileno(), 1)
+        os.dup2(log.fileno(), 2)
+        try:
+            yield
+        finally:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            for fd, copy in zip((1, 2), saved):
+                os.dup2(copy, fd)
+                os.close(copy)
 
 
 @contextlib.contextmanager

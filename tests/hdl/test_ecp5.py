@@ -1,7 +1,7 @@
 """The ECP5 target (``docs/fpga.md``, section 9): the ULX3S build plan, a real bitstream
 and a real place and route of small shapes with the open tools, the report's fields,
 and the options' errors. The default coprocessor's figures come from
-``bench/bench_pnr.py`` (minutes a run)."""
+``bench/fpga/pnr_ecp5.py`` (minutes a run)."""
 
 import json
 import re

@@ -3,7 +3,7 @@ proves each rewrite equivalent to the original netlist (``hdl.flow.verilog.prove
 for a decoder and for a coprocessor of two decoders of different shapes (lanes 1
 and 2, one and two inputs: the shared-engine and the multi-lane paths).
 The default five-decoder coprocessor of the closed loop is proven by
-``bench/prove_rewrites.py`` (minutes; docs/verification.md)."""
+``bench/proofs/rewrites.py`` (minutes; docs/verification.md)."""
 
 import pytest
 

@@ -2,7 +2,7 @@
 (``hdl.formal.CollisionProperties`` / ``CoprocessorCollisionProperties``, with
 boolector): prints the depth, the time and SymbiYosys's verdict.
 
-    .venv/bin/python bench/prove_collisions.py --depth 16 [--lanes 1] [--neurons 2]
+    .venv/bin/python bench/proofs/collisions.py --depth 16 [--lanes 1] [--neurons 2]
         [--coprocessor] [--cover]
 
 Figures: docs/verification.md ("A read that collides with a write is never used").
@@ -12,14 +12,10 @@ import argparse
 import sys
 import tempfile
 import time
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from hdl.contract.errors import MbaError  # noqa: E402
-from hdl.contract.params import DecoderParams  # noqa: E402
-from hdl.formal import (CollisionProperties, CoprocessorCollisionProperties,  # noqa: E402
-                            check)
+from hdl.contract.errors import MbaError
+from hdl.contract.params import DecoderParams
+from hdl.formal import CollisionProperties, CoprocessorCollisionProperties, check
 
 
 def main(argv=None):

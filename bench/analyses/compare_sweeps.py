@@ -1,6 +1,6 @@
 """Two sweeps of the same runs, compared run for run (paired by run id and record).
 
-    python bench/compare_sweeps.py runs/sweeps/generalisation-five runs/sweeps/generalisation-seven
+    python bench/analyses/compare_sweeps.py runs/sweeps/generalisation-five runs/sweeps/generalisation-seven
 
 Both directories hold a complete ``mba sweep`` of the same runs (the same scenarios,
 seeds, starts, maps and protocol; e.g. one sweep file run with two ``--agent``s). For

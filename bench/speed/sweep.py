@@ -1,7 +1,7 @@
 """The sweep engine's figures (docs/sweeps.md): scaling with workers, per-run overhead.
 
-    python bench/sweep_bench.py scaling  [--sweep sweeps/paper.toml] [--workers 1 2]
-    python bench/sweep_bench.py overhead [--runs 200] [--workers 1 2]
+    python bench/speed/sweep.py scaling  [--sweep sweeps/paper.toml] [--workers 1 2]
+    python bench/speed/sweep.py overhead [--runs 200] [--workers 1 2]
 
 ``scaling`` runs the whole sweep once per worker count, each into a fresh temporary
 directory (nothing reused), and prints the wall time of each (LocalCluster start to
@@ -24,7 +24,7 @@ from pathlib import Path
 
 from sim.sweep import load_sweep, parse_sweep, run_sweep
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def empty_run(run, checkpoint, scenarios, protocol, learning, starts, build_root=None):

@@ -1,4 +1,4 @@
-"""cocotb module for bench/bench_cosim.py: the raw clock-cycle rate of a design.
+"""cocotb module for bench/speed/cosim.py: the raw clock-cycle rate of a design.
 
 Two figures: idle cycles per second (the clock alone, no Python activity), and cycles
 per second while every decoder of the coprocessor decodes back to back (started

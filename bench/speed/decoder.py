@@ -2,7 +2,7 @@
 simulator, beside the spec's formula) for N x L, and the golden model's online
 decodes per second. Prints its figures; docs/arm-decoder.md records them.
 
-    python bench/bench_decoder.py [--quick]
+    python bench/speed/decoder.py [--quick]
 """
 
 import argparse

@@ -5,7 +5,7 @@ W = 8, L = 1) on the ULX3S's ECP5-85F, before routing. The flow's weight
 choice is ``mba synth --platform ulx3s --top coprocessor --seed S`` (docs/fpga.md,
 section 9). yosys runs once (~20 s); each placement about a minute on one core.
 
-    .venv/bin/python bench/bench_placer.py [--weights 10 20 40 100] [--seeds 1 2]
+    .venv/bin/python bench/fpga/placer.py [--weights 10 20 40 100] [--seeds 1 2]
         [--json OUT]
 """
 
@@ -17,13 +17,11 @@ import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from hdl.contract.params import DecoderParams  # noqa: E402
-from hdl.rtl.coprocessor import DEFAULT_DECODERS  # noqa: E402
-from hdl.flow.pnr import ECP5_GOAL_MHZ, nextpnr_command, synth_ecp5, tool_versions  # noqa: E402
-from hdl.flow.tools import run_tool  # noqa: E402
-from hdl.flow.verilog import coprocessor_verilog  # noqa: E402
+from hdl.contract.params import DecoderParams
+from hdl.rtl.coprocessor import DEFAULT_DECODERS
+from hdl.flow.pnr import ECP5_GOAL_MHZ, nextpnr_command, synth_ecp5, tool_versions
+from hdl.flow.tools import run_tool
+from hdl.flow.verilog import coprocessor_verilog
 
 #: nextpnr's log line of a clock's Fmax (after placement: its estimate)
 FMAX_LINE = re.compile(r"Max frequency for clock '[^']*': ([0-9.]+) MHz")

@@ -2,7 +2,7 @@
 
 Usage::
 
-    .venv/bin/python bench/bench_world.py [--scenario two_rooms] [--steps 20000]
+    .venv/bin/python bench/speed/world.py [--scenario two_rooms] [--steps 20000]
 
 Prints three figures, each as wall-clock and as CPU-time rate (best of ``--repeat``
 runs; the CPU-time figure is the one to trust on a machine shared with other jobs):

@@ -1,11 +1,11 @@
-"""cocotb module for bench/soak_closed_loop.py: the Verilator part of the closed-loop soak.
+"""cocotb module for bench/soak/closed_loop.py: the Verilator part of the closed-loop soak.
 
 Runs inside the simulator's process on the coprocessor's Verilog (five ARM decoders,
 the clock in the HDL wrapper). One agent on the coprocessor's bus
 (:class:`~sim.cosim.testbench.RegisterManager` and
 :class:`~sim.cosim.testbench.BlockingBus`, as ``mba run --backend verilator``), its
 exploration seeded as the model side's, runs the job's episodes one after another with
-the soak's own :class:`soak_closed_loop.Soak` (the same worlds, seeds, checks and
+the soak's own :class:`closed_loop.Soak` (the same worlds, seeds, checks and
 digests as the model side in the main process), compares each episode with the
 expected record and stops at the first mismatch. It samples the resident memory of
 this process (the simulator's), and writes its summary to the job's ``out`` file,
@@ -19,7 +19,7 @@ from pathlib import Path
 
 import cocotb
 from cocotb.utils import get_sim_time
-from soak_closed_loop import JOB_ENV, Soak, state_digest
+from closed_loop import JOB_ENV, Soak, state_digest
 
 
 @cocotb.test()

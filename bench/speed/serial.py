@@ -1,6 +1,6 @@
 """Speed of the closed loop over the board top's UART bridge (``docs/serial.md``).
 
-    python bench/bench_serial.py [--steps 30] [--divisor 8] [--sim icarus]
+    python bench/speed/serial.py [--steps 30] [--divisor 8] [--sim icarus]
 
 One run of ``two_rooms`` (seed 3, learning on, no checkpoint) each way: the golden
 model; the coprocessor's AXI4-Lite port under cocotb (``mba run --backend icarus``);

@@ -1,7 +1,7 @@
 """The xc2v2000 synthesis sweep of docs/fpga.md: one decoder over N and L, the default
 coprocessor (five decoders, N = 128, n = 2), and the same with yosys's wide-LUT mapping.
 
-    .venv/bin/python bench/bench_fpga.py [--out runs/fpga.json] [--jobs 2] [--quick]
+    .venv/bin/python bench/fpga/synth_xc2v.py [--out runs/fpga.json] [--jobs 2] [--quick]
 
 Prints Markdown tables (resources, LUT levels, decode latency, docs/arm-decoder.md section 9) and writes
 every report as JSON. One synthesis takes 5-30 s; the whole sweep a few minutes.
@@ -9,17 +9,14 @@ every report as JSON. One synthesis takes 5-30 s; the whole sweep a few minutes.
 
 import argparse
 import json
-import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from hdl.contract.model import decode_cycles          # noqa: E402
-from hdl.contract.params import DecoderParams         # noqa: E402
-from hdl.flow.synth import GOAL, XC2V2000, synthesise  # noqa: E402
-from hdl.flow.verilog import coprocessor_verilog, decoder_verilog  # noqa: E402
+from hdl.contract.model import decode_cycles        
+from hdl.contract.params import DecoderParams       
+from hdl.flow.synth import GOAL, XC2V2000, synthesise
+from hdl.flow.verilog import coprocessor_verilog, decoder_verilog
 
 NS = (32, 128, 512)
 LS = (1, 2, 4, 8)

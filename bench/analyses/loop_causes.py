@@ -1,7 +1,7 @@
 """Where the trained agent's bump loops happen on unseen generated maps, and which
 module steered into them.
 
-    python bench/loop_causes.py [--family rooms] [--maps 40] [--seed 0]
+    python bench/analyses/loop_causes.py [--family rooms] [--maps 40] [--seed 0]
 
 Trains the agent as ``sweeps/generalisation.toml`` does (60 episodes on a mix
 of the family's maps 0-19, seed ``--seed``), runs it from one protocol start on each of

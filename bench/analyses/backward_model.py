@@ -1,7 +1,7 @@
 """The backward model's exit test against bump loops: the reference policy on unseen
 generated maps, for several settings of the world's backward model.
 
-    python bench/backward_model.py [--maps 20] [--starts 3]
+    python bench/analyses/backward_model.py [--maps 20] [--starts 3]
 
 For each setting (World keyword arguments) and family (rooms, corridors, clutter): the oracle of
 :mod:`sim.reference` from ``--starts`` protocol starts (:mod:`sim.evaluate`, seed 0) on

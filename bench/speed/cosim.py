@@ -7,7 +7,7 @@ firmware, world or bus model at all. The simulators run each Verilog rewrite
 (``hdl.flow.verilog.REWRITES``: ``exact``, ``proven``, and on Icarus ``gated``), so that the
 gain of each is measured. Prints its figures; docs/results.md records them.
 
-    python bench/bench_cosim.py [--steps 300]
+    python bench/speed/cosim.py [--steps 300]
 """
 
 import argparse

@@ -4,7 +4,7 @@ coprocessor and the default decoder (yosys ``equiv_make`` / ``equiv_struct`` /
 ``equiv_simple`` / ``equiv_status -assert``, :func:`hdl.flow.verilog.prove_equivalent`).
 CI proves smaller designs (``tests/hdl/test_equivalence.py``); these take minutes.
 
-    python bench/prove_rewrites.py
+    python bench/proofs/rewrites.py
 """
 
 import sys

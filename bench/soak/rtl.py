@@ -1,6 +1,6 @@
 """Soak of the generated Verilog against the golden model (not in CI).
 
-    python bench/soak_rtl.py [--decodes 1000000] [--jobs 2] [--sim verilator]
+    python bench/soak/rtl.py [--decodes 1000000] [--jobs 2] [--sim verilator]
 
 Splits the decodes over several decoder shapes and simulators, runs them in parallel
 jobs (one cocotb simulation each, ``cocotb_tests/tb_soak.py``), and prints decodes per
@@ -18,7 +18,7 @@ from pathlib import Path
 from hdl.contract.params import DecoderParams
 from sim.cosim import runner
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 # tb_soak imports tests.support: the simulator inherits this path through PYTHONPATH
 sys.path.insert(0, str(ROOT))
 SHAPES = [

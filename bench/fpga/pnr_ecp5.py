@@ -4,7 +4,7 @@ L = 1, 2, 4, 8 lanes, and of L = 1 over several seeds (how much Fmax moves with 
 placement alone). Each run is ``hdl.flow.pnr.place_and_route`` on the exact text of
 ``mba verilog --top coprocessor --lanes L`` (a few minutes each on one core).
 
-    .venv/bin/python bench/bench_pnr.py [--lanes 1 2 4 8] [--seeds 1 2 3]
+    .venv/bin/python bench/fpga/pnr_ecp5.py [--lanes 1 2 4 8] [--seeds 1 2 3]
         [--time-limit MIN] [--json OUT]
 
 A run whose nextpnr has not finished after ``--time-limit`` minutes (default 40) is
@@ -19,13 +19,11 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from hdl.contract.errors import MbaError  # noqa: E402
-from hdl.contract.params import DecoderParams  # noqa: E402
-from hdl.rtl.coprocessor import DEFAULT_DECODERS  # noqa: E402
-from hdl.flow.pnr import ECP5_GOAL_MHZ, decode_figures, place_and_route, tool_versions  # noqa: E402
-from hdl.flow.verilog import coprocessor_verilog  # noqa: E402
+from hdl.contract.errors import MbaError
+from hdl.contract.params import DecoderParams
+from hdl.rtl.coprocessor import DEFAULT_DECODERS
+from hdl.flow.pnr import ECP5_GOAL_MHZ, decode_figures, place_and_route, tool_versions
+from hdl.flow.verilog import coprocessor_verilog
 
 
 def one(lanes, seed, time_limit):

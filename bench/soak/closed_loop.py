@@ -1,7 +1,7 @@
 """Closed-loop soak of the whole agent (not in CI): long runs, learning on, on the
 golden model and on Verilator in lockstep with it.
 
-    python bench/soak_closed_loop.py [--model-steps 1000000] [--verilator-steps 100000]
+    python bench/soak/closed_loop.py [--model-steps 1000000] [--verilator-steps 100000]
                                      [--seed 0] [--json OUT] [--build-dir DIR]
 
 Episode k of a soak runs scenario ``SCENARIOS[k % 4]`` (the four built-in scenarios in
@@ -19,7 +19,7 @@ Three parts, in this order:
    end-of-episode learning decodes included) and a digest of every critic and actor
    weight and trace at its end are kept.
 2. **verilator**: the same E episodes in ONE cocotb simulation of the coprocessor's
-   Verilog (five ARM decoders; built once, ``bench/tb_soak_closed_loop.py``), the
+   Verilog (five ARM decoders; built once, ``bench/soak/tb_closed_loop.py``), the
    world and the firmware inside the simulator's process as in ``mba run --backend
    verilator``; after each episode its digests are compared with part 1's, and the
    first mismatch is reported with its episode and stops the part. At the end the
@@ -70,7 +70,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 #: The scenarios of the soak, in episode order (episode k runs SCENARIOS[k % 4]).
 SCENARIOS = tuple(BUILTIN_SCENARIOS)
-#: Environment variable naming the Verilator part's job file (tb_soak_closed_loop).
+#: Environment variable naming the Verilator part's job file (tb_closed_loop).
 JOB_ENV = "MBA_SOAK_CL_JOB"
 DEFAULT_BUILD_DIR = "/tmp/mba-soak-closed-loop-build"
 
@@ -493,7 +493,7 @@ def run_verilator(expected, expected_state, args, log):
         "expected_state_sha256": expected_state}))
     t = time.perf_counter()
     try:
-        runner.run(built, "tb_soak_closed_loop", test_dir=HERE,
+        runner.run(built, "tb_closed_loop", test_dir=HERE,
                    extra_env={JOB_ENV: str(job), **runner.JOB_LOG_ENV})
     except SystemExit as exc:
         log(f"[verilator] the simulation exited with {exc.code}")
