@@ -26,7 +26,7 @@ line naming the file and the key. The file is UTF-8 (a byte order mark is allowe
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 from typing import Annotated
 
 from pydantic import AfterValidator, Field, create_model
@@ -57,7 +57,7 @@ def _zero_or_one(value):
     return value
 
 
-class SensesTable(Table):
+class Senses(Table):
     """[senses]: constants of the modules' input and reward functions (NOTES.md
     sections 5-6)."""
 
@@ -85,24 +85,6 @@ class SensesTable(Table):
     bump_penalty: NonNeg = 0.0
     """The reward of a bump: every module in its trial learns the transition into a bump
     with r = -bump_penalty (0: the paper's rules alone, the bump teaches nothing)."""
-
-
-@dataclass(frozen=True)
-class Senses:
-    """Constants of the modules' input and reward functions: the keys of [senses], each
-    described in :class:`SensesTable` (``mba schema config``), with its defaults."""
-
-    rho1: float = 100.0
-    rho2: float = 150.0
-    clear_c: float = 300.0
-    clear_bd: float = 250.0
-    vacancy_a: float = 0.7
-    vacancy_b: float = 0.5
-    theta_tolerance: float = 2.0
-    eps_tolerance: float = 0.2
-    alpha_clip: float = 90.0
-    u_zero: float = 1.0
-    bump_penalty: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -285,7 +267,7 @@ class AgentConfig:
     def with_senses(self, **keys):
         """A copy with [senses] keys overridden (validated)."""
         f = validate(ConfigFile, {"senses": keys}, self.source, MbaError)
-        return replace(self, senses=replace(self.senses, **set_keys(f.senses)))
+        return replace(self, senses=self.senses.model_copy(update=set_keys(f.senses)))
 
     def with_seed(self, seed):
         """A copy with another seed (validated)."""
@@ -295,7 +277,7 @@ class AgentConfig:
     # ------------------------------------------------------------------ output
     def _dict(self, learning=None, modules=None):
         d = {"seed": self.seed,
-             "senses": {f.name: getattr(self.senses, f.name) for f in fields(Senses)},
+             "senses": {name: getattr(self.senses, name) for name in Senses.model_fields},
              "learning": dict(self.learning if learning is None else learning),
              "modules": {k: dict(v) for k, v in
                          (self.modules if modules is None else modules).items()}}
@@ -386,7 +368,7 @@ class ConfigFile(Table):
 
     seed: Annotated[int, Field(ge=0, lt=2 ** 63), Allowed("an integer 0 <= seed < 2**63")] = 0
     """Exploration noise; the decoders' LFSR seeds derive from it."""
-    senses: SensesTable = SensesTable()
+    senses: Senses = Senses()
     """The modules' input and reward functions."""
     learning: LearningTable = LearningTable()
     """Every module, unless its own table overrides a key."""
@@ -428,7 +410,7 @@ def config_from_dict(data, source="<dict>"):
     check_arm(source, "[learning]", learning)
     for name, keys in modules.items():
         check_arm(source, where(ConfigFile, data, ("modules", name)), keys)
-    cfg = AgentConfig(seed=f.seed, senses=Senses(**dict(f.senses)), learning=learning,
+    cfg = AgentConfig(seed=f.seed, senses=f.senses, learning=learning,
                       modules=modules, source=source)
     # resolve every module's shape once so that range errors appear now, not at run time
     for name in modules:
