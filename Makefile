@@ -34,9 +34,10 @@ run: install
 	test -f $(CKPT) || $(BIN)/mba train --scenario two_rooms --episodes 30 --seed 1 --out $(CKPT)
 	$(BIN)/mba run --scenario two_rooms --backend icarus --checkpoint $(CKPT) --out $(OUT)
 
-# The import-linter contracts of pyproject.toml (the layers) first, then every suite.
+# The import-linter contracts of pyproject.toml (the layers) and ruff first, then every suite.
 test: install
 	$(BIN)/lint-imports --no-logo --no-cache
+	$(BIN)/ruff check --quiet .
 	SIM=$(SIM) $(BIN)/python -m pytest -q -n 2
 
 # The benchmarks' figures (bench/README.md); the simulators' own output goes to BENCH_LOG.

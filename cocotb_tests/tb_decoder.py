@@ -46,7 +46,7 @@ async def test_directed_cases(dut):
     for name, case in DIRECTED.items():
         await tb.reset()
 
-        def run():
+        def run(case=case):
             ls = _make(tb)
             case(ls)
             return ls
@@ -65,7 +65,7 @@ async def test_random_streams(dut):
     for k in range(3):
         await tb.reset()
 
-        def run():
+        def run(k=k):
             ls = _make(tb)
             random_stream(ls, random.Random(seed * 31 + k), STEPS)
             return ls

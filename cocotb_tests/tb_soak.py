@@ -36,7 +36,7 @@ async def soak(dut):
         length = min(rng.randrange(200, 3000), decodes_wanted - summary["decodes"])
         stream_seed = rng.randrange(1 << 30)
 
-        def run():
+        def run(stream_seed=stream_seed, length=length):
             r = random.Random(stream_seed)
             ls = Lockstep.with_model(PARAMS, {"rtl": BlockingBus(tb)})
             ls.configure(random_learning(r))

@@ -113,7 +113,7 @@ def is_checkpoint(path):
         with zipfile.ZipFile(path) as zf:
             meta = _Members(zf, str(path)).meta()
         return isinstance(meta, dict) and meta.get("format") == FORMAT
-    except Exception:        # unreadable, corrupt, foreign: not a checkpoint
+    except Exception:  # noqa: BLE001 - unreadable, corrupt, foreign: not a checkpoint
         return False
 
 

@@ -37,7 +37,7 @@ from __future__ import annotations
 import hashlib
 import json
 from pathlib import Path
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal
 
 from pydantic import AfterValidator, Discriminator, Field, Tag
 
@@ -121,12 +121,11 @@ class _Module(Table):
     """S: one expression per decoder input (firmware/vocabulary.py)."""
     ranges: Ranges
     """The raw range [low, high] of each input (the normaliser), one pair per input."""
-    expected: Annotated[Union[Annotated[Expr, Tag("expression")],
-                              Annotated[ExpectedRule, Tag("table")]],
+    expected: Annotated[Annotated[Expr, Tag("expression")] | Annotated[ExpectedRule, Tag("table")],
                         Discriminator(_expected_kind)] = \
         Field(None, json_schema_extra=lambda s: s.pop("default"))
     """The module's expected value: an expression or a rule table (Table I)."""
-    reward: Annotated[Union[ChangeReward, ExpectedOutputReward], Field(discriminator="rule")]
+    reward: Annotated[ChangeReward | ExpectedOutputReward, Field(discriminator="rule")]
     """The reward rule: change (eqs. 12, 15) or expected_output (eqs. 17-20)."""
     oracle: Expr = Field(None, json_schema_extra=lambda s: s.pop("default"))
     """The teacher's action for this module (default from the reward rule)."""
@@ -177,7 +176,7 @@ class AgentFile(Table):
 
     agent: AgentTable = AgentTable()
     """The agent's name, root and doc."""
-    module: Annotated[list[Annotated[Union[PrimitiveDecl, CompositionDecl],
+    module: Annotated[list[Annotated[PrimitiveDecl | CompositionDecl,
                                      Field(discriminator="kind")]],
                       Field(min_length=1, max_length=MAX_MODULES),
                       Allowed(f"1 to {MAX_MODULES} [[module]] tables, one per module (one "

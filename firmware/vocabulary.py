@@ -88,7 +88,7 @@ def _clear_front(s, senses):
 # name -> value of (sensation, senses); written as the paper's five were coded, so a
 # declared module computes bit for bit what they did.
 _SENSED = {
-    **{u: (lambda k: lambda s, senses: s.readings[k])(k) for k, u in enumerate("ABCDEFGH")},
+    **{u: lambda s, senses, k=k: s.readings[k] for k, u in enumerate("ABCDEFGH")},
     "alpha": lambda s, senses: s.alpha,
     "GD": lambda s, senses: s.goal_distance,
     "phi": lambda s, senses: s.phi,

@@ -494,7 +494,8 @@ def cmd_run(args):
             raise MbaError(f"--out {args.out}: cannot make the directory: "
                            f"{exc.strerror}") from None
     s = run(args.scenario, args.backend, seed=args.seed, checkpoint=args.checkpoint,
-            config=args.config, agent=args.agent, steps=args.steps, learn=not args.no_learn, waves=args.waves,
+            config=args.config, agent=args.agent, steps=args.steps, learn=not args.no_learn,
+            waves=args.waves,
             out_dir=args.out, build_dir=args.build_dir, rewrite=args.sim_verilog,
             port=args.port, baud=args.baud, uart_divisor=args.uart_divisor)
     rows = [("scenario", s["scenario"]), ("backend", s["backend"]), ("seed", s["seed"]),

@@ -218,7 +218,7 @@ def evaluate_starts(checkpoint, cases, protocol=Protocol(), *, policy="arm", bac
         root = task_root(agent, sc.task)
         res = run_episode(agent, worlds[id(sc)], root=root, learn=learn,
                           explore=False, rng=protocol.start_rng(seed, j),
-                          on_step=(lambda info, d: digest.add(info.step, d)) if lockstep
+                          on_step=digest.add_step if lockstep
                           else None)
         digests.append(digest.hexdigest())
         roots.append(root)

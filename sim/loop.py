@@ -225,6 +225,10 @@ class DecoderDigest:
             self._h.update(line.encode())
             self.decodes += 1
 
+    def add_step(self, info, decision):
+        """:meth:`add` as :func:`run_episode`'s ``on_step`` callback."""
+        self.add(info.step, decision)
+
     def hexdigest(self):
         return self._h.hexdigest()
 

@@ -40,7 +40,7 @@ def main():
     print("|---|---|---|---|")
     for name, kw in SETTINGS.items():
         cells = []
-        for fam, ms in maps.items():
+        for ms in maps.values():
             recs = []
             for m in ms:
                 world = protocol.world(m, **kw)

@@ -1,6 +1,7 @@
 """Two sweeps of the same runs, compared run for run (paired by run id and record).
 
-    python bench/analyses/compare_sweeps.py runs/sweeps/generalisation-five runs/sweeps/generalisation-seven
+    python bench/analyses/compare_sweeps.py runs/sweeps/generalisation-five \
+        runs/sweeps/generalisation-seven
 
 Both directories hold a complete ``mba sweep`` of the same runs (the same scenarios,
 seeds, starts, maps and protocol; e.g. one sweep file run with two ``--agent``s). For
@@ -63,7 +64,8 @@ def main(argv=None):
     print(f"A = {args.a}\nB = {args.b}")
     for only, d in (("A", set(ta) - set(tb)), ("B", set(tb) - set(ta))):
         if d:
-            print(f"(only in {only}, left out: {', '.join('/'.join(map(str, k)) for k in sorted(d))})")
+            left = ", ".join("/".join(map(str, k)) for k in sorted(d))
+            print(f"(only in {only}, left out: {left})")
     print("\n| scenario | policy | learning | metric | A | B | B - A, mean over seeds (95% CI) "
           "| seeds B better / equal / worse |")
     print("|---|---|---|---|---|---|---|---|")

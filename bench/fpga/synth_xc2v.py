@@ -3,7 +3,8 @@ coprocessor (five decoders, N = 128, n = 2), and the same with yosys's wide-LUT 
 
     .venv/bin/python bench/fpga/synth_xc2v.py [--out runs/fpga.json] [--jobs 2] [--quick]
 
-Prints Markdown tables (resources, LUT levels, decode latency, docs/arm-decoder.md section 9) and writes
+Prints Markdown tables (resources, LUT levels, decode latency, docs/arm-decoder.md
+section 9) and writes
 every report as JSON. One synthesis takes 5-30 s; the whole sweep a few minutes.
 """
 
@@ -13,8 +14,8 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from hdl.contract.model import decode_cycles        
-from hdl.contract.params import DecoderParams       
+from hdl.contract.model import decode_cycles
+from hdl.contract.params import DecoderParams
 from hdl.flow.synth import GOAL, XC2V2000, synthesise
 from hdl.flow.verilog import coprocessor_verilog, decoder_verilog
 
@@ -74,7 +75,8 @@ def main(argv=None):
         if s["kind"] == "decoder" and not s["widelut"]:
             print(f"| {s['params']['neurons']} | {s['params']['lanes']} | {_row(rep)} |")
 
-    print("\nDecode latency, cycles = N/L + 8, plus u + 7 when u > 0 (u = 0: a neuron created; u active):\n")
+    print("\nDecode latency, cycles = N/L + 8, plus u + 7 when u > 0 "
+          "(u = 0: a neuron created; u active):\n")
     print("| N | L | u = 0 | u = 1 | u = 2 | u = 8 |")
     print("|---|---|---|---|---|---|")
     for n in ns:

@@ -12,8 +12,10 @@ import tempfile
 import time
 from pathlib import Path
 
+from hdl.contract.errors import MbaError
 from hdl.contract.params import DecoderParams
-from hdl.flow.verilog import coprocessor_verilog, decoder_verilog, prove_equivalent, simulation_verilog
+from hdl.flow.verilog import (coprocessor_verilog, decoder_verilog, prove_equivalent,
+                              simulation_verilog)
 from sim.loop import agent_shapes
 
 DESIGNS = {
@@ -33,7 +35,7 @@ def main():
                 status = prove_equivalent(text, simulation_verilog(text, "proven"), top=top,
                                           cwd=Path(tmp) / str(k))
                 verdict = status.strip().splitlines()[-1].strip()
-            except Exception as exc:  # report and go on with the next design
+            except MbaError as exc:  # report and go on with the next design
                 verdict = f"FAILED: {exc}"
                 failed += 1
             print(f"{name}: {verdict} ({time.perf_counter() - t:.0f} s)", flush=True)

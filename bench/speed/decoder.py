@@ -69,7 +69,8 @@ def main():
     ap.add_argument("--quick", action="store_true", help="N in {32, 128} only")
     args = ap.parse_args()
     ns = (32, 128) if args.quick else (32, 128, 512)
-    print("decode latency, cycles (RTL measured / formula decode_cycles: ceil(H/L) + 8, + u + 7 when u > 0), u = neurons updated")
+    print("decode latency, cycles (RTL measured / formula decode_cycles: ceil(H/L) + 8, "
+          "+ u + 7 when u > 0), u = neurons updated")
     print("full scan: neuron N-1 in use (H = N); sparse: neurons 0..2 only (H = 0, 1, 3)")
     print(f"{'N':>5} {'L':>3} {'create u=0':>14} {'u=1':>12} {'u=2':>12}   old goal u=1 (N/L+8+1)"
           f"  {'sparse u=0':>10} {'u=1':>5} {'u=2':>5}")
@@ -80,14 +81,16 @@ def main():
             sgot, sformula = latency(n, lanes, full=False)
             assert sgot == sformula, (n, lanes, sgot, sformula)
             cells = [f"{g}/{f}" for g, f in zip(got, formula)]
-            print(f"{n:>5} {lanes:>3} {cells[0]:>14} {cells[1]:>12} {cells[2]:>12}  {n // lanes + 9:>18}"
+            print(f"{n:>5} {lanes:>3} {cells[0]:>14} {cells[1]:>12} {cells[2]:>12}  "
+                  f"{n // lanes + 9:>18}"
                   f"  {sgot[0]:>10} {sgot[1]:>5} {sgot[2]:>5}")
     print()
     print("golden model, online decodes per second (one core), n = 2")
     for n in (32, 128, 512):
         for stream in ("clusters", "uniform"):
             rate, used = model_rate(n, stream, 40000)
-            print(f"N={n:<4} {stream:9s} {rate:10,.0f} decodes/s  ({used} neurons in use at the end)")
+            print(f"N={n:<4} {stream:9s} {rate:10,.0f} decodes/s  "
+                  f"({used} neurons in use at the end)")
 
 
 if __name__ == "__main__":

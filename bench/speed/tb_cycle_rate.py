@@ -46,7 +46,7 @@ async def cycle_rate(dut):
                 assert await tb.write_resp(base + rm.addr(name), value) == 0
     # every decoder: the inputs stay 0, so each decode updates neuron 0
     busy_cycles, t = 0, time.perf_counter()
-    for step in range(60):
+    for _ in range(60):
         assert await tb.write_resp(0xF008, (1 << k) - 1) == 0
         c0 = cocotb.utils.get_sim_time("ns")
         await tb.wait_idle()

@@ -18,7 +18,7 @@ import stat
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from collections.abc import Callable
 
 from .errors import MbaError
 
@@ -88,7 +88,7 @@ class OutputKind:
     def recognises(self, path):
         try:
             return bool(self.test(Path(path)))
-        except Exception:        # any trouble reading or parsing it: not ours
+        except Exception:  # noqa: BLE001 - any trouble reading or parsing it: not ours
             return False
 
 

@@ -99,7 +99,8 @@ class SynthReport(dict):
             f"{self['top']}: {self['luts']} LUTs ({100 * u['luts']:.1f}% of {XC2V2000['luts']}; "
             f"{self['lut']} logic + {self['lutram_luts']} as RAM), {self['ffs']} FFs "
             f"({100 * u['ffs']:.1f}%), {self['muxf']} MUXF, {self['carry']} carry cells",
-            f"  {self['mult18x18']} MULT18X18 ({100 * u['mult18x18']:.0f}%), {self['ramb16']} RAMB16 "
+            f"  {self['mult18x18']} MULT18X18 ({100 * u['mult18x18']:.0f}%), "
+            f"{self['ramb16']} RAMB16 "
             f"({100 * u['ramb16']:.0f}%), logic depth {self['lut_levels']} LUT levels",
         ]
         return "\n".join(lines)

@@ -37,12 +37,16 @@ RUN_BACKENDS = BACKENDS + ("serial",)
 IN_PROCESS_BACKENDS = ("model", "amaranth")
 
 
+#: G of a fixed grid's ``grid:G``: one spelling each (no leading zeros), up to 6 digits.
+GRID_CELLS_PATTERN = r"[1-9][0-9]{0,5}"
+
+
 def parse_decoder(spec):
     """``"arm"`` -> None; ``"grid:G"`` -> G (regions per input). Anything else: one error."""
     if spec in (None, "arm"):
         return None
     head, _, tail = str(spec).partition(":")
-    if head == "grid" and re.fullmatch(r"[1-9][0-9]{0,5}", tail):    # one spelling each
+    if head == "grid" and re.fullmatch(GRID_CELLS_PATTERN, tail):
         return int(tail)
     raise MbaError(f"decoder {spec!r} is not allowed; allowed: arm, grid:G (G regions per "
                    "input, an integer >= 1 written without leading zeros)")

@@ -72,7 +72,7 @@ def simulated_board(shapes, *, build_root, sim="icarus", divisor=8, idle_s=60.0,
                 runner.run(built, "sim.cosim.board", test_dir=Path(__file__).parent,
                            extra_env={BOARD_ENV: str(Path(tmp) / "job.json"),
                                       **runner.JOB_LOG_ENV})
-            except BaseException as exc:      # SystemExit from a failed test, too
+            except BaseException as exc:  # noqa: BLE001 - SystemExit from a failed test, too
                 ended.append(exc)
             ended.append(None)
 

@@ -104,7 +104,7 @@ if cocotb is not None and os.environ.get(JOB_ENV):
                 digest = DecoderDigest()
                 res = run_episode(agent, world, root=ep["root"], learn=ep["learn"],
                                   explore=False, rng=np.random.default_rng(ep["rng"]),
-                                  on_step=lambda info, d: digest.add(info.step, d))
+                                  on_step=digest.add_step)
                 results.append({"metrics": res.metrics.as_dict(),
                                 "neurons": int(sum(res.neurons.values())),
                                 "decoder_trace_sha256": digest.hexdigest()})

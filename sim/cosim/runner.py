@@ -159,7 +159,8 @@ def build(params, sim="icarus", *, build_root=None, waves=False, verilog_fn=None
     if rewrite == "gated" and sim != "icarus":
         raise MbaError(f"the gated rewrite is for Icarus only, not {sim}; allowed there: "
                        "exact, proven")
-    build_dir = (Path(build_root or DEFAULT_BUILD_ROOT) / sim / (name or shape_id(params))).resolve()
+    root = Path(build_root or DEFAULT_BUILD_ROOT)
+    build_dir = (root / sim / (name or shape_id(params))).resolve()
     build_dir.mkdir(parents=True, exist_ok=True)
     src = build_dir / f"{toplevel}.v"
     if verilog_fn is None:

@@ -35,6 +35,8 @@ from greenlet import getcurrent, greenlet
 
 from firmware.driver import bus_operation
 
+from .runner import CLOCK_ENV, CLOCK_NS, uart_baud
+
 # cocotbext-axi 0.1.28 and cocotbext-uart 0.1.4 still call setimmediatevalue,
 # deprecated in cocotb 2.
 warnings.filterwarnings("ignore", category=DeprecationWarning,
@@ -42,8 +44,6 @@ warnings.filterwarnings("ignore", category=DeprecationWarning,
 
 __all__ = ["DecoderTestbench", "RegisterManager", "BlockingBus", "UartStream", "run_sync",
            "await_in_simulator", "CLOCK_NS"]
-
-from .runner import CLOCK_ENV, CLOCK_NS, uart_baud
 
 
 async def run_sync(fn, *args):
@@ -61,7 +61,7 @@ async def run_sync(fn, *args):
         coro = req
         try:
             res = await coro
-        except BaseException as exc:       # into the firmware, where it was called
+        except BaseException as exc:  # noqa: BLE001 - into the firmware, where it was called
             req = child.throw(exc)
         else:
             req = child.switch(res)

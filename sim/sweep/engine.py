@@ -286,7 +286,7 @@ def _run(sweep, out, runs, todo, result, client, cluster, progress, evaluate, lo
             n += 1
             try:
                 res = fut.result()
-            except Exception as exc:        # the run's own failure, or its worker died
+            except Exception as exc:  # noqa: BLE001 - the run's own failure, or its worker died
                 _failed(out, run, exc)
                 result.failed.append(run.id)
                 log(f"[{n}/{len(todo)}] {run.id} FAILED: {type(exc).__name__}: "
@@ -370,7 +370,7 @@ class _Graph:
         t, prev_id = self.trainings[fut]
         try:
             ck, secs = fut.result()
-        except Exception:           # its runs fail with it and say why
+        except Exception:  # noqa: BLE001 - its runs fail with it and say why
             return
         before = self.seconds.get(prev_id, 0.0) if prev_id else 0.0
         total = None if before is None else before + secs

@@ -168,7 +168,7 @@ def point_rows(rows, sweep):
 
 def episode_rows(rows, sweep):
     out = []
-    for run, info, recs, err in rows:
+    for run, _info, recs, err in rows:
         if err is not None:
             continue
         p = run.params(sweep)
@@ -346,8 +346,10 @@ def plots(points, sweep):
             vals = [_pool(by[x]) for x in xs]
             bumps = [sum(r["bumps"] * r["runs"] for r in by[x]) / sum(r["runs"] for r in by[x])
                      for x in xs]
-            label = (f"{pol}{'' if len(sweep.backends) == 1 else ' (' + be + ')'}"
-                     f"{'' if len(sweep.learning) == 1 else ', learning ' + ('on' if learn else 'off')}")
+            on_be = "" if len(sweep.backends) == 1 else f" ({be})"
+            on_learn = "" if len(sweep.learning) == 1 else \
+                ", learning " + ("on" if learn else "off")
+            label = f"{pol}{on_be}{on_learn}"
             col = scen.index(sc)
             axes[0][col].errorbar(xv, [v[0] for v in vals],
                                   yerr=[[v[0] - v[1] for v in vals], [v[2] - v[0] for v in vals]],

@@ -64,7 +64,7 @@ from firmware.declaration import BUILTIN_AGENTS, load_declaration, paper_declara
 from hdl.contract.errors import MbaError
 from hdl.contract.validation import (Allowed, Table, parse_toml, read_text, said, show,
                                      validate)
-from ..cosim.backends import grid_config, parse_decoder
+from ..cosim.backends import GRID_CELLS_PATTERN, grid_config, parse_decoder
 from ..evaluate import Protocol, policy_decoder
 from ..maps import FAMILIES
 from ..world.errors import WorldError
@@ -101,6 +101,8 @@ MAX_EPISODES = 1_000_000
 #: Policies without a decoder (the oracle); the fixed grids have no RTL either: both
 #: run on the model backend only, whatever ``backends`` says.
 MODEL_ONLY = ("reference",)
+#: A policy of the sweep file's ``policies``.
+POLICY_PATTERN = rf"^(arm|untrained|reference|grid:{GRID_CELLS_PATTERN})$"
 
 
 def _is_int(v, low=0):
@@ -146,7 +148,7 @@ class SweepTable(Table):
     """Training seeds: N for seeds 0..N-1, or a list of distinct seeds."""
     starts: Annotated[Count, Allowed(SWEEP_KEYS["starts"])] = 10
     """Protocol starts per trained agent (per test map of a family)."""
-    policies: _list(Annotated[str, Field(pattern=r"^(arm|untrained|reference|grid:[1-9][0-9]{0,5})$")],
+    policies: _list(Annotated[str, Field(pattern=POLICY_PATTERN)],
                     SWEEP_KEYS["policies"] + " (distinct, not empty)") = ["arm"]
     """arm, untrained, grid:G (a fixed grid of G regions per input) or reference."""
     backends: _list(Literal[SWEEP_BACKENDS], SWEEP_KEYS["backends"] + " (distinct, not empty)") \
@@ -603,9 +605,10 @@ class _Reader:
         keys = []
         for p in points:
             keys += [k for k in p if k not in keys]
+        def values(k):
+            return {json.dumps(p.get(k), sort_keys=True, default=str) for p in points}
         swept = tuple(k for k in keys
-                      if len({json.dumps(p.get(k), sort_keys=True, default=str) for p in points}) > 1
-                      or any(k not in p for p in points))
+                      if len(values(k)) > 1 or any(k not in p for p in points))
         return tuple(points), swept
 
     def point_key(self, where, key):

@@ -32,7 +32,8 @@ from .world import StepInfo, World
 
 __all__ = [
     "World", "StepInfo", "Scenario", "Wall", "Box", "load_scenario", "parse_scenario",
-    "scenario_from_dict", "make_scenario", "builtin_names", "BUILTIN_SCENARIOS", "TASKS", "BUMP_MODES",
+    "scenario_from_dict", "make_scenario", "builtin_names", "BUILTIN_SCENARIOS", "TASKS",
+    "BUMP_MODES",
     "RobotParams", "SensorParams", "URF_NAMES", "URF_LAYOUT", "FRONT_URFS", "RunMetrics",
     "plot_run", "figure_bytes", "animate_run", "GYM_ENV_ID", "WorldError",
 ]

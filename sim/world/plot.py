@@ -264,7 +264,8 @@ def animate_run(world=None, *, scenario=None, trajectory=None, fps=10, every=Non
         every = max(1, math.ceil(len(traj) / max_frames))
     square = max(1, int(round(20.0 / max(params.step_length, 1e-9))))
     frames = []
-    for k in list(range(0, len(traj), every)) + ([len(traj) - 1] if (len(traj) - 1) % every else []):
+    last = [len(traj) - 1] if (len(traj) - 1) % every else []
+    for k in list(range(0, len(traj), every)) + last:
         frames.append(renderer.frame(traj[k], track=traj[:k + 1:square]).convert(
             "P", palette=0, colors=32))
     duration = int(round(1000.0 / fps))

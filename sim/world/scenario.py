@@ -37,7 +37,7 @@ import math
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal
 
 from pydantic import AfterValidator, BeforeValidator, Field
 
@@ -272,7 +272,8 @@ def load_scenario(spec):
             f"scenario '{text}' not found: no such file and no built-in of that name; "
             f"allowed: a path to a .toml file or one of {', '.join(names)}")
     if is_dir:
-        raise WorldError(f"scenario '{text}' is a directory; allowed: a .toml file or a built-in name")
+        raise WorldError(f"scenario '{text}' is a directory; allowed: a .toml file or a "
+                         f"built-in name")
     return parse_scenario(read_text(path, "scenario", WorldError), source=text)
 
 
@@ -428,7 +429,7 @@ class WorldTable(Table):
     size: Extent
     """[width, height] of the world, cm; the outer boundary is a wall."""
     walls: Annotated[list[Annotated[WallTable, BeforeValidator(
-        _wall_table, json_schema_input_type=Union[Polyline, WallTable])]],
+        _wall_table, json_schema_input_type=Polyline | WallTable)]],
         Allowed("a list of polylines [[x, y], ...] (cm) or tables { points = [[x, y], ...], "
                 "thickness = T }")] = []
     """Polylines of [x, y] points, or { points = [[x, y], ...], thickness = 20 }."""

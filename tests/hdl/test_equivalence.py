@@ -9,7 +9,8 @@ import pytest
 
 from hdl.contract.errors import MbaError
 from hdl.contract.params import DecoderParams
-from hdl.flow.verilog import coprocessor_verilog, decoder_verilog, prove_equivalent, simulation_verilog
+from hdl.flow.verilog import (coprocessor_verilog, decoder_verilog, prove_equivalent,
+                              simulation_verilog)
 
 DESIGNS = {
     "decoder-N8-n1-L1": lambda: (decoder_verilog(DecoderParams(neurons=8, dims=1)),

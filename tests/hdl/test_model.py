@@ -112,7 +112,8 @@ def test_register_interface_matches_decode():
         ra = a.decode(x)
         rb = drv.decode(x)
         assert ra.active == tuple(sorted(rb.active)) or sorted(ra.active) == list(rb.active)
-        assert (ra.created, ra.pruned, ra.full, ra.used) == (rb.created, rb.pruned, rb.full, rb.used)
+        assert ((ra.created, ra.pruned, ra.full, ra.used)
+                == (rb.created, rb.pruned, rb.full, rb.used))
     assert a.read(register_map(p).addr("CYCLES")) == b.read(register_map(p).addr("CYCLES"))
 
 

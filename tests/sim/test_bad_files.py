@@ -1,7 +1,8 @@
 """Bad files, generated: the loaders users feed never crash.
 
 Property (``docs/inputs.md``): whatever the bytes of a scenario TOML, a decode CSV, an
-agent configuration TOML, a checkpoint ``.npz`` or a sweep file, the loader either loads it or raises
+agent configuration TOML, a checkpoint ``.npz`` or a sweep file, the loader either loads it or
+raises
 its one user-facing error (:class:`~sim.world.errors.WorldError` for the world,
 :class:`~hdl.contract.errors.MbaError` for the rest), and the ``mba`` command that reads
 it either works or prints exactly one ``mba: error: ...`` line (exit status 2), never a

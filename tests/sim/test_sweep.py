@@ -92,8 +92,8 @@ BAD = [
      "point 1"),
     ("[[scenario]]\nname = \"open_place\"\nepisodes = 1\n[[point]]\n\"senses.rho1\" = 1.0\n"
      "[[point]]\n\"senses.rho1\" = 1.0\n", "point 1 repeats point 0"),
-    ("[[scenario]]\nname = \"open_place\"\nepisodes = 1\n[[point]]\n\"modules.wings.neurons\" = 8\n",
-     "wings"),
+    ("[[scenario]]\nname = \"open_place\"\nepisodes = 1\n[[point]]\n"
+     "\"modules.wings.neurons\" = 8\n", "wings"),
     ("[[scenario]]\nname = \"open_place\"\nepisodes = 1\n[grid]\nepisodes = [1, -2]\n",
      "point 1 episodes = -2 is not allowed"),
     ("[sweep\n", "not valid TOML"),

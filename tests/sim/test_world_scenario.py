@@ -166,7 +166,8 @@ BAD = [
      ["[sensors] dropout", "allowed: a number >= 0 and < 1"]),
     ("noise", "max_steps = 3000", "max_steps = 3000\n[sensors]\nnoise_sigma = -1",
      ["[sensors] noise_sigma", "allowed"]),
-    ("phi", "heading = 90", "heading = 90\nphi = 50", ["[robot] phi", "allowed: a number from -40 to 40"]),
+    ("phi", "heading = 90", "heading = 90\nphi = 50",
+     ["[robot] phi", "allowed: a number from -40 to 40"]),
     ("toml syntax", "heading = 90", "heading = = 90", ["not valid TOML", "line"]),
 ]
 

@@ -195,7 +195,7 @@ def table_load_then_decode(ls):
     p = ls.params
     rng = random.Random(11)
     table = []
-    for j in range(p.neurons):
+    for _ in range(p.neurons):
         valid = rng.random() < 0.6
         table.append(Neuron(valid, rng.randrange(1, 1 << p.tw) if valid else 0,
                             rng.randrange(1 << 16) if valid else 0,
