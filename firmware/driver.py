@@ -91,12 +91,17 @@ class ArmDecoderDriver:
         self.params = params or DecoderParams()
         self.map = register_map(self.params)
         self._a = {r.name: base + r.offset for r in self.map}
-        ident = self.read("ID")
-        if ident != ID_VALUE:
+        names = ("ID", "CONFIG0", "CONFIG1")
+        got = run_ops(bus, [("r", self._a[name]) for name in names])   # one visit
+        (ident, id_resp), (word0, _), (word1, _) = got
+        if not id_resp and ident != ID_VALUE:
             raise MbaError(f"no ARM decoder at 0x{base:X}: ID reads 0x{ident:08X}, expected "
                            f"0x{ID_VALUE:08X}")
-        cfg0 = self.map["CONFIG0"].unpack(self.read("CONFIG0"))
-        cfg1 = self.map["CONFIG1"].unpack(self.read("CONFIG1"))
+        for name, (_, resp) in zip(names, got):
+            if resp:
+                raise BusError(f"read of {name} got SLVERR")
+        cfg0 = self.map["CONFIG0"].unpack(word0)
+        cfg1 = self.map["CONFIG1"].unpack(word1)
         p = self.params
         want = {"NEURONS": p.neurons, "DIMS": p.dims, "LANES": p.lanes,
                 "WIDTH": p.width, "CENTRE_FRAC": p.centre_frac}
@@ -238,19 +243,23 @@ class ArmDecoderDriver:
 
     # ------------------------------------------------------------- the neuron table
     def read_table(self):
-        """Every neuron, as a list of :class:`Neuron` (index order)."""
+        """Every neuron, as a list of :class:`Neuron` (index order), in one batch."""
         p = self.params
-        self.bus.wait_idle()
-        self.write("TABLE_INDEX", 0)
-        table = []
-        nxt = self.map["TABLE_CTRL"].pack(NEXT=1)
+        words = [f"TABLE_C{i}" for i in range(p.dims)] + ["TABLE_VALID", "TABLE_T",
+                                                           "TABLE_PR"]
+        nxt = ("w", self._a["TABLE_CTRL"], self.map["TABLE_CTRL"].pack(NEXT=1))
+        ops = [("wait",), ("w", self._a["TABLE_INDEX"], 0)]
         for j in range(p.neurons):
-            c = [self.read(f"TABLE_C{i}") for i in range(p.dims)]
-            table.append(Neuron(self.read("TABLE_VALID"), self.read("TABLE_T"),
-                                self.read("TABLE_PR"), c))
-            if j + 1 < p.neurons:
-                self.write("TABLE_CTRL", nxt)
-        return table
+            ops += [("r", self._a[w]) for w in words] + ([nxt] if j + 1 < p.neurons else [])
+        res = run_ops(self.bus, ops)
+        names = ["wait", "TABLE_INDEX"] + (words + ["TABLE_CTRL"]) * p.neurons
+        for (op, got, name) in zip(ops, res, names):
+            if (got[1] if op[0] == "r" else got):
+                raise BusError(f"{'read' if op[0] == 'r' else 'write'} of {name} got SLVERR")
+        vals = [got[0] for op, got in zip(ops, res) if op[0] == "r"]
+        n = len(words)
+        return [Neuron(v[p.dims], v[p.dims + 1], v[p.dims + 2], v[:p.dims])
+                for v in (vals[j * n:(j + 1) * n] for j in range(p.neurons))]
 
     def write_table(self, table):
         """Store a whole table (as from :meth:`read_table`), neuron 0 first."""
@@ -272,9 +281,13 @@ class ArmDecoderDriver:
             self.write("TABLE_CTRL", commit_next)
 
     def registers(self):
-        """The learning registers as they stand (for a checkpoint)."""
-        return {name: self.read(name) for name in
-                ("T_INI", "T_MIN", "PR_MIN", "RATES", "PRUNE_AT", "LFSR")}
+        """The learning registers as they stand (for a checkpoint), in one batch."""
+        names = ("T_INI", "T_MIN", "PR_MIN", "RATES", "PRUNE_AT", "LFSR")
+        res = run_ops(self.bus, [("r", self._a[name]) for name in names])
+        for name, (_, resp) in zip(names, res):
+            if resp:
+                raise BusError(f"read of {name} got SLVERR")
+        return {name: data for name, (data, _) in zip(names, res)}
 
     def load_registers(self, regs):
         for name, value in regs.items():

@@ -265,7 +265,8 @@ def run_with_agent(agent, scenario, *, backend, seed=0, steps=None, learn=True,
 
     ``bus_counter`` and ``cycle_counter`` are callables returning the bus accesses and
     the simulated clock cycles so far (hardware backends), for the per-step figures.
-    ``details``: more entries of the summary (a board's serial port, say).
+    ``details``: more entries of the summary (a board's serial port, say), or a function
+    that returns them at the end of the run.
 
     Returns
     -------
@@ -315,7 +316,7 @@ def run_with_agent(agent, scenario, *, backend, seed=0, steps=None, learn=True,
         summary["cycles_per_step"] = round((cycle_counter() - cyc0) / n_steps, 1)
     if bus_counter:
         summary["bus_accesses_per_step"] = round((bus_counter() - bus0) / n_steps, 1)
-    summary.update(details or {})
+    summary.update((details() if callable(details) else details) or {})
     if out_dir is not None:
         out = Path(out_dir)
         names = list(agent.templates)

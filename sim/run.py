@@ -36,8 +36,10 @@ from .loop import agent_config, agent_modules, agent_shapes, load_agent_state, r
 
 __all__ = ["run", "check_board_options", "open_serial", "REPLY_TIMEOUT_S"]
 
-#: Seconds a board has to answer a command (a reply takes ~0.5 ms at 115,200 baud).
-REPLY_TIMEOUT_S = 0.5
+#: Seconds of silence after which a frame's reply is given up for lost, and the frame
+#: sent again (a reply of the longest frame takes 37 ms at 115,200 baud; a simulated
+#: board on Icarus takes up to half a second to take in such a frame).
+REPLY_TIMEOUT_S = 1.0
 #: The backends that simulate the coprocessor's Verilog under cocotb.
 COCOTB_BACKENDS = ("icarus", "verilator")
 
@@ -139,26 +141,25 @@ def open_serial(port, baud):
 
 def _run_on_board(port, baud, shapes, cfg, decl, ck, scenario, *, seed, steps, learn, out_dir,
                   progress):
-    """``mba run --backend serial``: check what answers on ``port``, then the run."""
-    import serial
+    """``mba run --backend serial``: check what answers on ``port``, then the run (the
+    line's errors, a failed port's too, come from SerialBus as MbaError)."""
     stream = open_serial(port, baud)
     try:
-        bus = CountingBus(SerialBus(stream))
+        line = SerialBus(stream)
+        bus = CountingBus(line)
         try:
             # the checks only read; the probe on the model has vetted the rest
             agent = Agent(open_coprocessor(bus, shapes), cfg, decl)
             if ck is not None:
                 load_agent_state(agent, ck)
-        except serial.SerialException as exc:
-            raise MbaError(f"serial port {port}: {exc}") from None
+            summary = run_with_agent(agent, scenario, backend="serial", seed=seed,
+                                     steps=steps, learn=learn, out_dir=out_dir,
+                                     progress=progress, bus_counter=lambda: bus.accesses,
+                                     details=lambda: {"port": port, "baud": baud,
+                                                      "link": line.stats.figures()})
+            line.flush()             # the last writes reach the board before the port closes
+            return summary
         except MbaError as exc:
             raise MbaError(f"serial port {port} at {baud} baud: {exc}") from None
-        try:
-            return run_with_agent(agent, scenario, backend="serial", seed=seed, steps=steps,
-                                  learn=learn, out_dir=out_dir, progress=progress,
-                                  bus_counter=lambda: bus.accesses,
-                                  details={"port": port, "baud": baud})
-        except serial.SerialException as exc:      # the board went away mid-run
-            raise MbaError(f"serial port {port}: {exc}") from None
     finally:
         stream.close()

@@ -10,6 +10,9 @@ __all__ = ["UartRx", "UartTx"]
 class UartRx(wiring.Component):
     """8N1 receiver: ``divisor`` clock cycles per bit, each bit sampled in its middle.
 
+    The start bit is sampled again in its middle: a low glitch shorter than half a bit
+    starts no byte.
+
     Attributes
     ----------
     rx : In(1)
@@ -17,13 +20,16 @@ class UartRx(wiring.Component):
     data : Out(8)
     valid : Out(1)
         One cycle with each received byte (a byte whose stop bit is low is dropped).
+    busy : Out(1)
+        A start bit was confirmed: the byte's bits are being sampled.
     """
 
     def __init__(self, *, divisor):
         if not isinstance(divisor, int) or divisor < 4:
             raise TypeError(f"divisor must be an integer >= 4, not {divisor!r}")
         self.divisor = divisor
-        super().__init__({"rx": In(1, init=1), "data": Out(8), "valid": Out(1)})
+        super().__init__({"rx": In(1, init=1), "data": Out(8), "valid": Out(1),
+                          "busy": Out(1)})
 
     def elaborate(self, platform):
         m = Module()
@@ -31,15 +37,24 @@ class UartRx(wiring.Component):
         sync1 = Signal(init=1)
         line = Signal(init=1)
         m.d.sync += [sync1.eq(self.rx), line.eq(sync1)]
-        timer = Signal(range(d + d // 2 + 1))
+        timer = Signal(range(d))
         bits = Signal(4)
         shift = Signal(8)
         with m.FSM():
             with m.State("IDLE"):
                 with m.If(~line):
-                    m.d.sync += [timer.eq(d + d // 2 - 1), bits.eq(0)]
+                    m.d.sync += [timer.eq(d // 2 - 1), bits.eq(0)]
+                    m.next = "START"
+            with m.State("START"):
+                with m.If(timer != 0):
+                    m.d.sync += timer.eq(timer - 1)
+                with m.Elif(line):                  # high again at mid-bit: a glitch
+                    m.next = "IDLE"
+                with m.Else():
+                    m.d.sync += timer.eq(d - 1)
                     m.next = "DATA"
             with m.State("DATA"):
+                m.d.comb += self.busy.eq(1)
                 with m.If(timer != 0):
                     m.d.sync += timer.eq(timer - 1)
                 with m.Else():
@@ -48,6 +63,7 @@ class UartRx(wiring.Component):
                     with m.If(bits == 7):
                         m.next = "STOP"
             with m.State("STOP"):
+                m.d.comb += self.busy.eq(1)
                 with m.If(timer != 0):
                     m.d.sync += timer.eq(timer - 1)
                 with m.Else():

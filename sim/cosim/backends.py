@@ -132,3 +132,10 @@ class CountingBus:
     def batch(self, ops):
         self.accesses += sum(op[0] != "wait" for op in ops)
         return run_ops(self.bus, ops)
+
+    def flush(self):
+        """Send the writes a bus holds back (:meth:`SerialBus.flush
+        <hdl.contract.bridge.SerialBus.flush>`); nothing on others."""
+        flush = getattr(self.bus, "flush", None)
+        if flush is not None:
+            flush()

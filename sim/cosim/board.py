@@ -7,11 +7,13 @@ the pty's device) talks to it as to a board on a cable.
 given decoder shapes and runs this module as a cocotb test in a thread; the test
 opens the pty, writes its device's name where the host waits for it, and moves bytes
 between the pty and cocotbext-uart's models on ``rx`` and ``tx``
-(:class:`~.testbench.UartStream`). While the bridge waits for a command (no byte on
-either line for :data:`QUIET_BITS` bit times) the simulation waits on the pty and
-simulated time stands still, so a host that thinks between commands costs no
-simulated cycles. The board serves any number of host sessions, one after another,
-until :func:`simulated_board` ends or no byte comes for ``idle_s`` seconds.
+(:class:`~.testbench.UartStream`). While the bridge has nothing to do (its
+``bridge_busy`` low and no byte on either line for :data:`QUIET_BITS` bit times) the
+simulation waits on the pty and simulated time stands still, so a host that thinks
+between frames costs no simulated cycles; a frame partly received keeps the bridge
+busy, so its timeout runs in simulated time. The board serves any number of host
+sessions, one after another, until :func:`simulated_board` ends or no byte comes for
+``idle_s`` seconds.
 
 The docs' and tests' way to try the serial backend without a board (``docs/serial.md``).
 """
@@ -27,8 +29,8 @@ from pathlib import Path
 __all__ = ["simulated_board", "QUIET_BITS"]
 
 BOARD_ENV = "MBA_BOARD_JOB"
-#: Bit times of silence on both lines after which the bridge waits for a command: a
-#: reply starts within a few clock cycles of a command's last byte.
+#: Bit times of silence on both lines, with the bridge not busy, after which the
+#: simulation waits for the host.
 QUIET_BITS = 20
 
 
@@ -108,7 +110,7 @@ if cocotb is not None and os.environ.get(BOARD_ENV):
 
         from hdl.contract.fileio import atomic_write_text
         from .runner import CLOCK_NS
-        from .testbench import DecoderTestbench, UartStream
+        from .testbench import DecoderTestbench, UartStream, int_reader
         job = json.loads(Path(os.environ[BOARD_ENV]).read_text())
         master, slave = os.openpty()
         # raw until the host sets its own mode: no echo, no line editing of commands;
@@ -119,12 +121,14 @@ if cocotb is not None and os.environ.get(BOARD_ENV):
         await DecoderTestbench(dut).start(axi=False, uart=True)
         atomic_write_text(job["port_file"], os.ttyname(slave))
         bit = Timer(job["divisor"] * CLOCK_NS, "ns")
+        busy = int_reader(dut.bridge_busy)
         stop = Path(job["stop_file"])
         quiet = 0
         last_byte = time.monotonic()
         try:
             while not stop.exists():
-                idle = uart.source.idle() and uart.sink.idle() and uart.sink.empty()
+                idle = (uart.source.idle() and uart.sink.idle() and uart.sink.empty()
+                        and not busy())
                 quiet = quiet + 1 if idle else 0
                 if quiet > QUIET_BITS:
                     # the bridge waits for a command: wait for the host, time stands still

@@ -159,6 +159,8 @@ if cocotb is not None and os.environ.get(JOB_ENV):
                     steps=job["steps"], learn=job["learn"], out_dir=job["out_dir"],
                     bus_counter=lambda: bus.accesses,
                     cycle_counter=lambda: get_sim_time("ns") / CLOCK_NS)
+                if uart is not None:
+                    bus.flush()            # the last writes, before the simulation ends
             except MbaError as exc:        # the caller's one line
                 atomic_write_text(job["error"], str(exc))
                 raise

@@ -43,7 +43,7 @@ warnings.filterwarnings("ignore", category=DeprecationWarning,
                         module=r"cocotbext\.(axi|uart)")
 
 __all__ = ["DecoderTestbench", "RegisterManager", "BlockingBus", "UartStream", "run_sync",
-           "await_in_simulator", "CLOCK_NS"]
+           "await_in_simulator", "int_reader", "CLOCK_NS"]
 
 
 async def run_sync(fn, *args):
@@ -194,7 +194,7 @@ class DecoderTestbench:
         return int(resp.resp)
 
 
-def _int_reader(handle):
+def int_reader(handle):
     """A function that reads ``handle`` as an unsigned integer.
 
     ``int(handle.value)`` builds a ``LogicArray`` first (~1.8 us under Verilator);
@@ -231,7 +231,7 @@ class RegisterManager:
         self._rvalid, self._rresp = getattr(dut, pre + "rvalid"), getattr(dut, pre + "rresp")
         self._rdata = getattr(dut, pre + "rdata")
         self._get_rdata, self._get_rresp, self._get_bresp = (
-            _int_reader(h) for h in (self._rdata, self._rresp, self._bresp))
+            int_reader(h) for h in (self._rdata, self._rresp, self._bresp))
         # Responses are taken in the cycle they appear.
         getattr(dut, pre + "bready").value = 1
         getattr(dut, pre + "rready").value = 1
@@ -335,16 +335,22 @@ class UartStream:
     divisor : int
         Clock cycles a bit, as the RTL was built (:func:`.runner.uart_baud`).
     timeout_bits : int
-        A reply byte comes within a few clock cycles of the command; this many bit times
-        of silence mean that none will.
+        A reply starts once the bridge has executed the frame (about 14 clock cycles a
+        read, 1,200 for the longest frame, and the decodes it waits for): this many bit
+        times of silence mean that none will.
+    baud_ratio : float
+        The host's bit rate over the board's: 1, or a mismatch (a fault the tests
+        inject, :mod:`.faults`).
     """
 
-    def __init__(self, dut, *, divisor, timeout_bits=100):
+    def __init__(self, dut, *, divisor, timeout_bits=400, baud_ratio=1.0):
         from cocotbext.uart import UartSink, UartSource
         if not isinstance(timeout_bits, int) or timeout_bits < 20:
             raise ValueError(f"timeout_bits must be an integer >= 20 (two bytes), "
                              f"not {timeout_bits!r}")
-        baud = uart_baud(divisor)
+        if not 0.1 <= baud_ratio <= 10:
+            raise ValueError(f"baud_ratio must be in [0.1, 10], not {baud_ratio!r}")
+        baud = uart_baud(divisor) * baud_ratio
         # The models log each byte at INFO, and their banner at start-up.
         for pin in (dut.rx, dut.tx):
             logging.getLogger(f"cocotb.{pin._path}").setLevel(logging.WARNING)

@@ -233,10 +233,12 @@ def test_coprocessor_parameters_are_checked():
 # ------------------------------------------------------------------ the UART board top
 class SimStream:
     """A byte stream to a :class:`BridgeTop` in Amaranth's simulator: bytes written are
-    sent on ``rx`` when a read asks for the reply bits from ``tx``."""
+    sent on ``rx`` when a read asks for reply bytes from ``tx``; a read returns fewer
+    than it asks once ``tx`` has been quiet for ``quiet_bits`` bit times."""
 
-    def __init__(self, top, divisor):
+    def __init__(self, top, divisor, quiet_bits=200):
         self.top, self.d = top, divisor
+        self.quiet = quiet_bits * divisor
         self.sim = Simulator(top)
         self.sim.add_clock(1e-8)
         self._job = None
@@ -270,12 +272,13 @@ class SimStream:
                     ctx.set(top.rx, bit)
                     await ctx.tick().repeat(d)
             got = bytearray()
-            for _ in range(n):
+            while len(got) < n:
                 waited = 0
                 while ctx.get(top.tx):
                     await ctx.tick()
                     waited += 1
-                    assert waited < 2000, "no reply from the bridge"
+                    if waited == self.quiet:
+                        return bytes(got)
                 await ctx.tick().repeat(d + d // 2)
                 byte = 0
                 for i in range(8):

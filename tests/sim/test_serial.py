@@ -5,6 +5,7 @@ serial`` against a simulated board on a pseudo-terminal (pyserial's own
 
 import json
 import os
+import re
 
 import pytest
 
@@ -111,19 +112,30 @@ def test_a_port_that_does_not_exist(tmp_path, capsys):
     assert not out.exists()
 
 
+#: What the host says when its session's opening frame gets no reply.
+NO_BRIDGE = (r"no MBA coprocessor answers \(expected 0x4D424131 in its ID register "
+             r"\(0xF000\)\): no good reply during frame \d+ \(the session's opening frame\) "
+             r"in 8 tries \(8 x {}\); nothing was written")
+
+
 @pytest.mark.skipif(not hasattr(os, "openpty"), reason="no pseudo-terminals")
-def test_a_port_where_nothing_answers(tmp_path, capsys):
-    """A pseudo-terminal that nobody serves: a real tty, and silence."""
+def test_a_port_where_nothing_answers(tmp_path, capsys, monkeypatch):
+    """A pseudo-terminal that nobody serves: a real tty, and silence. The host sent its
+    session's opening frame (a sequence number alone) 8 times, and nothing else."""
     import tty
+
+    import sim.run
+    from hdl.contract.bridge import FrameDecoder
+    monkeypatch.setattr(sim.run, "REPLY_TIMEOUT_S", 0.1)
     master, slave = os.openpty()
     try:
         tty.setraw(slave)
         port, out = os.ttyname(slave), tmp_path / "out"
         assert _serial_run(port, out) == 2
-        _one_error_line(capsys, f"serial port {port} at 115200 baud",
-                        "no MBA coprocessor answers (expected 0x4D424131 in its ID register "
-                        "(0xF000)): a read of 0xF000 got 0 of 5 reply bytes")
-        assert os.read(master, 16) == b"R\xf0\x00"      # it asked, and only that
+        err = _one_error_line(capsys, f"serial port {port} at 115200 baud")
+        assert re.search(NO_BRIDGE.format("no reply"), err), err
+        sent = FrameDecoder().feed(os.read(master, 4096))
+        assert len(sent) == 8 and len(set(sent)) == 1 and len(sent[0]) == 1, sent
         assert not out.exists()
     finally:
         os.close(master)
@@ -131,13 +143,12 @@ def test_a_port_where_nothing_answers(tmp_path, capsys):
 
 
 def test_an_echo_is_not_a_coprocessor(tmp_path, capsys):
-    """pyserial's loop:// sends every byte back: a read's 3 command bytes come back
-    where 5 reply bytes should."""
+    """pyserial's loop:// sends every byte back: the host's own frame, never a reply
+    (whose sequence byte is inverted)."""
     out = tmp_path / "out"
     assert _serial_run("loop://", out, "--baud", "9600") == 2
-    _one_error_line(capsys, "serial port loop:// at 9600 baud",
-                    "no MBA coprocessor answers (expected 0x4D424131 in its ID register "
-                    "(0xF000)): a read of 0xF000 got 3 of 5 reply bytes")
+    err = _one_error_line(capsys, "serial port loop:// at 9600 baud")
+    assert re.search(NO_BRIDGE.format("echo"), err), err
     assert not out.exists()
 
 
