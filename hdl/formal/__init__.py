@@ -7,11 +7,15 @@ promises. ``docs/verification.md`` lists the properties and their depths;
 ``tests/hdl/test_formal.py`` runs them.
 """
 
+from .bridge import BridgeProperties
 from .bus import AxiLiteSlaveProperties
 from .collisions import CollisionProperties, CoprocessorCollisionProperties
 from .decoder import BusyWriteProperties, DecoderProperties, ResetProperties
+from .reset import ResetReleaseProperties
 from .sby import SOLVERS, check, sby_available
+from .uart import UartLoopbackProperties, UartRxGlitchProperties, UartTxProperties
 
 __all__ = ["AxiLiteSlaveProperties", "DecoderProperties", "BusyWriteProperties",
            "ResetProperties", "CollisionProperties", "CoprocessorCollisionProperties",
-           "check", "sby_available", "SOLVERS"]
+           "UartTxProperties", "UartRxGlitchProperties", "UartLoopbackProperties",
+           "BridgeProperties", "ResetReleaseProperties", "check", "sby_available", "SOLVERS"]

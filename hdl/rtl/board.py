@@ -3,18 +3,46 @@ the power-on reset of a board without a reset button."""
 
 from amaranth import *
 from amaranth.build import ResourceError
-from amaranth.lib import io
+from amaranth.lib import io, wiring
+from amaranth.lib.wiring import Out
 
 from ..contract.bridge import DEFAULT_BAUD
 from ..contract.errors import MbaError
 from .bridge import BridgeTop
 
-__all__ = ["PowerOnReset", "BoardTop"]
+__all__ = ["ResetRelease", "PowerOnReset", "BoardTop"]
+
+
+class ResetRelease(wiring.Component):
+    """A reset held for the first ``cycles`` cycles after configuration: a counter in a
+    reset-less domain (configuration sets it to 0), stopped at ``cycles``.
+
+    Attributes
+    ----------
+    rst : Out(1)
+        High in cycles 0 to ``cycles - 1``, low from then on.
+    """
+
+    def __init__(self, *, cycles=16):
+        if not isinstance(cycles, int) or isinstance(cycles, bool) or cycles < 1:
+            raise TypeError(f"cycles must be an integer >= 1, not {cycles!r}")
+        self.cycles = cycles
+        super().__init__({"rst": Out(1)})
+
+    def elaborate(self, platform):
+        m = Module()
+        count = Signal(range(self.cycles + 1))
+        held = count < self.cycles
+        with m.If(held):
+            m.d.sync += count.eq(count + 1)
+        m.d.comb += self.rst.eq(held)
+        return m
 
 
 class PowerOnReset(Elaboratable):
     """The ``sync`` domain of a board without a reset button (the ULX3S): the board's
-    clock, and a synchronous reset held for the first 16 cycles after configuration.
+    clock, and a synchronous reset held for the first 16 cycles after configuration
+    (:class:`ResetRelease`, in a reset-less domain of the same clock).
 
     Lattice's own default domain is reset-less (the global set/reset initialises every
     flip-flop), which leaves the neuron table's gated read register with an initial
@@ -29,10 +57,8 @@ class PowerOnReset(Elaboratable):
         m.domains.sync = ClockDomain("sync")
         m.domains.por = ClockDomain("por", reset_less=True)
         m.d.comb += [ClockSignal("sync").eq(buf.i), ClockSignal("por").eq(buf.i)]
-        count = Signal(5)             # configuration sets it to 0; it stops at 16
-        with m.If(~count[4]):
-            m.d.por += count.eq(count + 1)
-        m.d.comb += ResetSignal("sync").eq(~count[4])
+        m.submodules.release = release = DomainRenamer("por")(ResetRelease(cycles=16))
+        m.d.comb += ResetSignal("sync").eq(release.rst)
         return m
 
 

@@ -1,13 +1,17 @@
 """Formal properties of the RTL (``hdl/formal/``), checked by SymbiYosys with z3
-(boolector for the decoder and collision harnesses, where z3 takes minutes):
-proven by k-induction, and every cover reached (so that the proof is not vacuous)."""
+(boolector for the decoder, collision and serial-link harnesses, where z3 takes
+minutes): proven by k-induction where a test says ``prove``, checked to the test's depth
+from reset where it says ``bmc``, and every cover reached (so that the check is not
+vacuous)."""
 
 import pytest
 
 from hdl.contract.params import DecoderParams
-from hdl.formal import (AxiLiteSlaveProperties, BusyWriteProperties,
-                            CollisionProperties, CoprocessorCollisionProperties,
-                            DecoderProperties, ResetProperties, check)
+from hdl.formal import (AxiLiteSlaveProperties, BridgeProperties, BusyWriteProperties,
+                        CollisionProperties, CoprocessorCollisionProperties,
+                        DecoderProperties, ResetProperties, ResetReleaseProperties,
+                        UartLoopbackProperties, UartRxGlitchProperties, UartTxProperties,
+                        check)
 
 DEPTH = 24      # > the acceptance bound (17 cycles), so the induction sees a whole wait
 
@@ -120,3 +124,58 @@ def test_the_shared_engines_gated_reads_after_a_collision_are_never_used(mode, d
     assert "PASS" in summary
     if mode == "cover":
         assert summary.count("reached cover statement") == 1
+
+
+# ------------------------------------------------------------------ the serial link
+# UART divisor 4 (6 for the glitches: pulses up to 2 cycles are shorter than half a bit).
+@pytest.mark.parametrize("mode,depth", [("prove", 66), ("cover", 44)])
+def test_the_uart_transmitter_sends_each_frame_on_time(mode, depth, tmp_path):
+    """k-induction of depth 66 (~30-80 s with boolector): the induction needs paths
+    longer than the longest run of the counters' unreachable values (a 4-bit bit count
+    from 15, 4 cycles a bit); the covers at steps 34 and 42."""
+    summary = check(UartTxProperties(divisor=4), mode, depth=depth, workdir=tmp_path,
+                    solver="boolector")
+    assert "DONE (PASS" in summary
+    if mode == "cover":
+        assert summary.count("reached cover statement") == 2
+
+
+@pytest.mark.parametrize("mode,depth", [("prove", 12), ("cover", 12)])
+def test_a_glitch_shorter_than_half_a_bit_is_no_byte(mode, depth, tmp_path):
+    """Proven by k-induction (depth 12, a few seconds); the cover at step 9."""
+    summary = check(UartRxGlitchProperties(divisor=6), mode, depth=depth, workdir=tmp_path,
+                    solver="boolector")
+    assert "DONE (PASS" in summary
+    if mode == "cover":
+        assert summary.count("reached cover statement") == 1
+
+
+@pytest.mark.parametrize("mode,depth", [("bmc", 90), ("cover", 44)])
+def test_the_uart_receives_what_the_transmitter_sends(mode, depth, tmp_path):
+    """Bounded: 90 cycles from reset, two frames back to back (~35 s); the cover at
+    step 42."""
+    summary = check(UartLoopbackProperties(divisor=4), mode, depth=depth, workdir=tmp_path,
+                    solver="boolector")
+    assert "DONE (PASS" in summary
+
+
+@pytest.mark.parametrize("mode,depth", [("prove", 8), ("cover", 32)])
+def test_the_bridge_executes_good_fresh_frames_only(mode, depth, tmp_path):
+    """Proven by k-induction (depth 8, ~10 s): a frame with a bad CRC, a repeated frame
+    and a half frame never reach the bus, and a half frame is dropped after the
+    timeout; the covers (a fresh write on the bus at step 29, a repeated frame's reply,
+    a NAK, a timeout) within 32 cycles."""
+    summary = check(BridgeProperties(), mode, depth=depth, workdir=tmp_path,
+                    solver="boolector")
+    assert "DONE (PASS" in summary
+    if mode == "cover":
+        assert summary.count("reached cover statement") == 4
+
+
+@pytest.mark.parametrize("mode,depth", [("prove", 20), ("cover", 34)])
+def test_the_power_on_reset_is_held_for_16_cycles_then_released(mode, depth, tmp_path):
+    summary = check(ResetReleaseProperties(), mode, depth=depth, workdir=tmp_path,
+                    solver="boolector")
+    assert "DONE (PASS" in summary
+    if mode == "cover":
+        assert summary.count("reached cover statement") == 2

@@ -11,6 +11,13 @@ applied while the design is elaborated. Killers:
 ``decoder-formal``  the decoder's properties (``DecoderProperties``: the exact cycle
             count, RESULT.COUNT, H, the active list), bounded model check with boolector
 ``cocotb``  the directed cases and a random stream on the Verilog under Icarus
+``bridge``  the UART bridge's directed cases on its frame logic in Amaranth's simulator
+            (``tests.support.bridge_bench.CASES``: what reaches the bus, what goes back)
+``uart``    the UART's bit-level cases in Amaranth's simulator (``UART_CASES``)
+``bridge-formal``  the bridge's properties (``BridgeProperties``), proven by k-induction
+``uart-formal``  the UART's properties: the glitch proof, then the transmitter's timing
+            and the loopback to depth 44
+``reset-formal``  the power-on reset's property (``ResetReleaseProperties``), proven
 
 ``docs/verification.md`` lists the catalogue with its killers.
 """
@@ -22,16 +29,19 @@ from pathlib import Path
 
 import pytest
 
-from hdl.rtl import (bus, centre_update, control, decoder_state, distance, neuron_unit,
-                     normaliser, pruning, threshold_update)
+from hdl.rtl import (board, bridge, bus, centre_update, control, decoder_state, distance,
+                     neuron_unit, normaliser, pruning, threshold_update, uart)
 from hdl.contract.errors import MbaError
 from hdl.contract.model import ArmDecoderModel, SLVERR
 from hdl.contract.params import DecoderParams, LearningParams
 from hdl.contract.regmap import register_map
-from hdl.formal import AxiLiteSlaveProperties, DecoderProperties, check
+from hdl.formal import (AxiLiteSlaveProperties, BridgeProperties, DecoderProperties,
+                        ResetReleaseProperties, UartLoopbackProperties, UartRxGlitchProperties,
+                        UartTxProperties, check)
 from sim.cosim.amaranth_backend import AmaranthBus
 from firmware.driver import ArmDecoderDriver
 from tests.support.decoder_cases import DIRECTED, random_stream
+from tests.support.bridge_bench import UART_CASES, run_cases
 from tests.support.lockstep import Lockstep
 
 PARAMS = DecoderParams(neurons=16, dims=2, lanes=2)
@@ -133,6 +143,40 @@ MUTANTS = {
     "axi_writes_always_win": ("AXI4-Lite slave (arbitration)", bus,
         "with m.If(write_waiting & ~(axi.arvalid & read_first)):",
         "with m.If(write_waiting):", "formal"),
+    "bridge_crc_check_skipped": ("UART bridge (CRC check)", bridge,
+        "good = sized & ~self.over & crc.match_detected",
+        "good = sized & ~self.over", "bridge"),
+    "bridge_crc_check_skipped_formal": ("UART bridge (CRC check)", bridge,
+        "good = sized & ~self.over & crc.match_detected",
+        "good = sized & ~self.over", "bridge-formal"),
+    "bridge_sequence_check_off": ("UART bridge (sequence check)", bridge,
+        "self.fresh.eq(~self.have_last | (self.seq != self.last_seq))",
+        "self.fresh.eq(1)", "bridge"),
+    "bridge_timeout_never_fires": ("UART bridge (frame timeout)", bridge,
+        "with m.Elif(partial & (self.quiet == self.timeout)):",
+        "with m.Elif(partial & (self.quiet == self.timeout) & 0):", "bridge-formal"),
+    "bridge_lost_byte_not_resynchronised": ("UART bridge (resynchronisation)", bridge,
+        "m.d.sync += self.opened.eq(0)          # a byte lost: skip to the next flag",
+        "m.d.sync += self.opened.eq(self.opened)", "bridge-formal"),
+    "bridge_escape_not_undone": ("UART bridge (unstuffing)", bridge,
+        "value = byte ^ Mux(self.esc, ESC_XOR, 0)", "value = byte", "bridge"),
+    "bridge_reply_not_stuffed": ("UART bridge (stuffing)", bridge,
+        "with m.If((cur == FLAG) | (cur == ESC)):", "with m.If(0):", "bridge"),
+    "bridge_read_data_bytes_swapped": ("UART bridge (read entry)", bridge,
+        "entry.eq(Cat(axi.rdata, axi.rresp, C(0, 6)))",
+        "entry.eq(Cat(axi.rdata[8:16], axi.rdata[:8], axi.rdata[16:], axi.rresp, C(0, 6)))",
+        "bridge"),
+    "uart_start_bit_not_rechecked": ("UART (receiver)", uart,
+        "with m.Elif(line):                  # high again at mid-bit: a glitch",
+        "with m.Elif(0):", "uart-formal"),
+    "uart_stop_bit_not_checked": ("UART (receiver)", uart,
+        "m.d.comb += [self.valid.eq(line), self.data.eq(shift)]",
+        "m.d.comb += [self.valid.eq(1), self.data.eq(shift)]", "uart"),
+    "uart_stop_bit_sent_low": ("UART (transmitter)", uart,
+        "frame.eq(Cat(C(0, 1), self.data, C(1, 1)))",
+        "frame.eq(Cat(C(0, 1), self.data, C(0, 1)))", "uart-formal"),
+    "reset_released_a_cycle_early": ("power-on reset", board,
+        "held = count < self.cycles", "held = count < self.cycles - 1", "reset-formal"),
 }
 
 
@@ -238,19 +282,66 @@ def kill_cocotb(monkeypatch, module, old, new, tmp_path):
     return None
 
 
+def kill_bridge(monkeypatch, module, old, new):
+    with mutated(monkeypatch, module, old, new):
+        failed = run_cases()
+    return None if failed is None else f"bridge case {failed[0]}: {failed[1]}"
+
+
+def kill_uart(monkeypatch, module, old, new):
+    with mutated(monkeypatch, module, old, new):
+        failed = run_cases(UART_CASES, bench=lambda: None)
+    return None if failed is None else f"UART case {failed[0]}: {failed[1]}"
+
+
+def _first_failed(harnesses, tmp_path):
+    """The first of ``harnesses`` (name, harness, mode, depth) whose check fails, with
+    its failed assertion's place; None if all pass."""
+    for k, (name, harness, mode, depth) in enumerate(harnesses):
+        try:
+            check(harness, mode, depth=depth, workdir=tmp_path / str(k), solver="boolector")
+        except MbaError as exc:
+            failed = [line for line in str(exc).splitlines() if "failed assertion" in line]
+            where = failed[0].split("summary:")[-1].strip() if failed else "no proof"
+            return f"{name} ({mode}, depth {depth}): {where}"
+    return None
+
+
+def kill_bridge_formal(monkeypatch, module, old, new, tmp_path):
+    with mutated(monkeypatch, module, old, new):
+        return _first_failed([("bridge properties", BridgeProperties(), "prove", 8)],
+                             tmp_path)
+
+
+def kill_uart_formal(monkeypatch, module, old, new, tmp_path):
+    with mutated(monkeypatch, module, old, new):
+        return _first_failed([
+            ("glitch properties", UartRxGlitchProperties(divisor=6), "prove", 12),
+            ("transmitter properties", UartTxProperties(divisor=4), "bmc", 44),
+            ("loopback properties", UartLoopbackProperties(divisor=4), "bmc", 44)], tmp_path)
+
+
+def kill_reset_formal(monkeypatch, module, old, new, tmp_path):
+    with mutated(monkeypatch, module, old, new):
+        return _first_failed([("reset properties", ResetReleaseProperties(), "prove", 20)],
+                             tmp_path)
+
+
+KILLERS = {
+    "rtl": lambda mp, mod, old, new, tmp: kill_rtl(mp, mod, old, new),
+    "busy": lambda mp, mod, old, new, tmp: kill_busy(mp, mod, old, new),
+    "formal": kill_formal, "decoder-formal": kill_decoder_formal, "cocotb": kill_cocotb,
+    "bridge": lambda mp, mod, old, new, tmp: kill_bridge(mp, mod, old, new),
+    "uart": lambda mp, mod, old, new, tmp: kill_uart(mp, mod, old, new),
+    "bridge-formal": kill_bridge_formal, "uart-formal": kill_uart_formal,
+    "reset-formal": kill_reset_formal,
+}
+
+
 @pytest.mark.parametrize("name", list(MUTANTS))
 def test_mutant_is_killed(name, monkeypatch, tmp_path):
     block, module, old, new, killer = MUTANTS[name]
-    if killer == "rtl":
-        verdict = kill_rtl(monkeypatch, module, old, new)
-    elif killer == "busy":
-        verdict = kill_busy(monkeypatch, module, old, new)
-    elif killer == "formal":
-        verdict = kill_formal(monkeypatch, module, old, new, tmp_path)
-    elif killer == "decoder-formal":
-        verdict = kill_decoder_formal(monkeypatch, module, old, new, tmp_path)
-    else:
-        verdict = kill_cocotb(monkeypatch, module, old, new, tmp_path)
+    verdict = KILLERS[killer](monkeypatch, module, old, new, tmp_path)
     assert verdict, f"mutant {name} of the {block} survived its killer ({killer})"
     print(f"{name}: killed by {verdict}")
 
@@ -263,11 +354,21 @@ def test_the_unmutated_rtl_passes_the_killers(monkeypatch, tmp_path):
     assert kill_busy(monkeypatch, decoder_state, same, same) is None
     same = "read_first = Signal()"
     assert kill_formal(monkeypatch, bus, same, same, tmp_path) is None
+    same = "value = byte ^ Mux(self.esc, ESC_XOR, 0)"
+    assert kill_bridge(monkeypatch, bridge, same, same) is None
+    assert kill_bridge_formal(monkeypatch, bridge, same, same, tmp_path / "bridge") is None
+    same = "held = count < self.cycles"
+    assert kill_reset_formal(monkeypatch, board, same, same, tmp_path / "reset") is None
+    same = "m.d.comb += [self.valid.eq(line), self.data.eq(shift)]"
+    assert kill_uart(monkeypatch, uart, same, same) is None
+    assert kill_uart_formal(monkeypatch, uart, same, same, tmp_path / "uart") is None
 
 
 def test_catalogue_covers_every_block():
     blocks = {b.split(" (")[0] for b, *_ in MUTANTS.values()}
     assert {"normaliser", "distance", "neuron unit", "centre update", "threshold update",
             "pruning", "memory write-back", "high-water mark", "control FSM",
-            "register file", "AXI4-Lite slave"} <= blocks
+            "register file", "AXI4-Lite slave", "UART bridge", "UART",
+            "power-on reset"} <= blocks
     assert len(MUTANTS) >= 20
+    assert {k for *_, k in MUTANTS.values()} == set(KILLERS)
