@@ -38,7 +38,7 @@ from .regmap import GLOBAL_ADDR
 
 __all__ = ["FLAG", "ESC", "ESC_XOR", "OP_WRITE", "OP_READ", "OP_WAIT", "OP_ARGS",
            "ENTRY_BYTES", "OKAY", "STILL_BUSY", "SLVERR", "BAD_OP", "FRAME_BYTES",
-           "REPLY_BYTES", "MIN_FRAME", "FRAME_TIMEOUT_BITS", "WAIT_CYCLES", "TRIES",
+           "REPLY_BYTES", "MIN_FRAME", "FRAME_TIMEOUT_BITS", "WAIT_CYCLES", "TRIES", "WAIT_TRIES",
            "GLOBAL_STATUS", "GLOBAL_BUSY_MASK", "DEFAULT_BAUD", "crc16", "stuff", "encode_frame",
            "FrameDecoder", "request_payload", "reply_payload", "parse_reply", "LinkStats",
            "SerialBus"]
@@ -66,6 +66,8 @@ FRAME_TIMEOUT_BITS = 1024
 WAIT_CYCLES = 1 << 16
 #: Times the host sends a frame before it gives up on it.
 TRIES = 8
+#: Waits answered STILL_BUSY in a row after which the host gives up (2.6 s at 25 MHz).
+WAIT_TRIES = 1000
 #: The coprocessor's global STATUS register (:data:`~.regmap.GLOBAL_REGISTERS`) and its
 #: BUSY field [30:16], which a wait polls.
 GLOBAL_STATUS = GLOBAL_ADDR["STATUS"]
@@ -343,16 +345,16 @@ class SerialBus:
         while k < len(ops):
             frame = _fill_frame(ops, k)
             for op, (kind, value) in zip(frame, self._transact(frame)):
-                if kind == "wait":
-                    if value == SLVERR:
-                        raise MbaError(f"waiting for the coprocessor: its STATUS "
-                                       f"(0x{GLOBAL_STATUS:04X}) read got SLVERR")
-                    if value == STILL_BUSY:
-                        waits += 1
-                        if waits == 1000:
-                            raise MbaError(f"the coprocessor stayed busy for 1000 waits of "
-                                           f"{WAIT_CYCLES} cycles")
-                        break
+                if kind == "wait" and value == STILL_BUSY:
+                    waits += 1
+                    if waits == WAIT_TRIES:
+                        raise MbaError(f"the coprocessor stayed busy for {WAIT_TRIES} waits "
+                                       f"of {WAIT_CYCLES} cycles")
+                    break
+                if kind == "wait" and value != OKAY:
+                    raise MbaError(f"waiting for the coprocessor: its STATUS "
+                                   f"(0x{GLOBAL_STATUS:04X}) read got "
+                                   f"{_RESP_NAMES.get(value, value)}")
                 results.append(None if kind == "wait" else value)
                 if self.journal is not None:
                     self.journal.append((op, results[-1]))

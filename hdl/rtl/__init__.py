@@ -19,9 +19,11 @@
 ``coprocessor.py``        ``Coprocessor``: K decoders behind one AXI4-Lite port, one
                           engine per shape (``shared_engine``)
 ``uart.py``               8N1 receiver and transmitter
-``bridge.py``             ``UartBridge`` (serial commands to AXI4-Lite) and
-                          ``BridgeTop`` (the coprocessor behind it)
-``board.py``              ``BoardTop`` on a platform's pins, ``PowerOnReset``
+``bridge.py``             ``BridgeCore`` (serial frames to AXI4-Lite), ``UartBridge``
+                          (it between the UART's halves) and ``BridgeTop`` (the
+                          coprocessor behind it)
+``board.py``              ``BoardTop`` on a platform's pins, ``PowerOnReset`` (its
+                          counter ``ResetRelease``)
 ========================  ==========================================================
 
 Every block imports only blocks below it and the contract (the ``hdl.rtl`` layers

@@ -32,6 +32,23 @@ BOARD_ENV = "MBA_BOARD_JOB"
 #: Bit times of silence on both lines, with the bridge not busy, after which the
 #: simulation waits for the host.
 QUIET_BITS = 20
+#: Bit times the simulation runs between two looks at the pty (a character's).
+CHAR_BITS = 10
+
+
+def _read(fd):
+    try:
+        return os.read(fd, 4096)
+    except BlockingIOError:
+        return b""
+
+
+def _write(fd, data):
+    """Bytes of ``data`` the pty took (none while its buffer is full: nobody reads)."""
+    try:
+        return os.write(fd, data)
+    except BlockingIOError:
+        return 0
 
 
 @contextlib.contextmanager
@@ -120,34 +137,32 @@ if cocotb is not None and os.environ.get(BOARD_ENV):
         uart = UartStream(dut, divisor=job["divisor"])
         await DecoderTestbench(dut).start(axi=False, uart=True)
         atomic_write_text(job["port_file"], os.ttyname(slave))
-        bit = Timer(job["divisor"] * CLOCK_NS, "ns")
+        char = Timer(job["divisor"] * CLOCK_NS * CHAR_BITS, "ns")
         busy = int_reader(dut.bridge_busy)
         stop = Path(job["stop_file"])
         quiet = 0
+        out = bytearray()             # bytes for the host that the pty has no room for yet
         last_byte = time.monotonic()
         try:
             while not stop.exists():
                 idle = (uart.source.idle() and uart.sink.idle() and uart.sink.empty()
                         and not busy())
-                quiet = quiet + 1 if idle else 0
+                quiet = quiet + CHAR_BITS if idle else 0
                 if quiet > QUIET_BITS:
-                    # the bridge waits for a command: wait for the host, time stands still
+                    # the bridge waits for the host: wait for it, time stands still
                     ready, _, _ = select.select([master], [], [], 0.1)
-                    if not ready:
-                        if time.monotonic() - last_byte > job["idle_s"]:
-                            break
-                        continue
+                    if not (ready or out) and time.monotonic() - last_byte > job["idle_s"]:
+                        break
                 else:
-                    await bit
-                try:
-                    data = os.read(master, 4096)
-                except BlockingIOError:
-                    data = b""
+                    await char
+                data = _read(master)
                 if data:
                     uart.source.write_nowait(data)
                     last_byte = time.monotonic()
                 if not uart.sink.empty():
-                    os.write(master, bytes(uart.sink.read_nowait()))
+                    out += bytes(uart.sink.read_nowait())
+                if out:
+                    del out[:_write(master, out)]
                     last_byte = time.monotonic()
         finally:
             os.close(master)

@@ -204,12 +204,13 @@ def test_wait_idle_tells_busy_from_idle_and_from_an_error():
     bus.wait_idle()
     assert board.frames == 1 + 3                          # asked until idle
 
-    class SlverrBoard(ScriptedBoard):
-        def _answer(self, payload):
-            return reply_payload(payload[0], [("wait", SLVERR)] if len(payload) > 1 else [])
-    with pytest.raises(MbaError, match=r"^waiting for the coprocessor: its STATUS \(0xF00C\) "
-                                       r"read got SLVERR$"):
-        SerialBus(SlverrBoard(), first_seq=0).wait_idle()
+    for resp, name in ((SLVERR, "SLVERR"), (3, "DECERR")):
+        class ErrorBoard(ScriptedBoard):
+            def _answer(self, payload, resp=resp):
+                return reply_payload(payload[0], [("wait", resp)] if len(payload) > 1 else [])
+        with pytest.raises(MbaError, match=r"^waiting for the coprocessor: its STATUS "
+                                           rf"\(0xF00C\) read got {name}$"):
+            SerialBus(ErrorBoard(), first_seq=0).wait_idle()
 
 
 def test_a_bridge_that_does_not_know_an_operation_is_one_line():
