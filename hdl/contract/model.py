@@ -21,7 +21,7 @@ import numpy as np
 from .lfsr import lfsr_next, lfsr_seed
 from .params import (INDEX_NONE, NORM_CYCLES, NORM_FRAC, PR_ONE, RAW_BITS, SCAN_LATENCY,
                      UPDATE_LATENCY, DecoderParams, LearningParams)
-from .regmap import ID_VALUE, DecodeResult, register_map
+from .regmap import DecodeResult, register_map
 
 __all__ = ["ArmDecoderModel", "DecodeResult", "OKAY", "SLVERR", "decode_cycles",
            "clear_cycles", "normalise", "pipeline_cycles"]
@@ -118,7 +118,7 @@ class ArmDecoderModel:
         self.irq_en = False
         self.raw = [0] * p.dims
         self.norm_offset = [0] * p.dims
-        self.norm_scale = [1 << NORM_FRAC] * p.dims
+        self.norm_scale = [self.map[f"NORM_SCALE{i}"].field("VALUE").init for i in range(p.dims)]
         self.table_index = 0
         self.shadow = self._load(0)
         self.decodes = 0
@@ -266,14 +266,16 @@ class ArmDecoderModel:
         entry = self._registers.get(addr)
         if entry is None:
             return 0, SLVERR
-        return entry[0](), OKAY
+        return entry[1](), OKAY
 
     def write(self, addr, data, strb=0xF):
-        """An AXI4-Lite write: ``resp``. Errors change nothing."""
+        """An AXI4-Lite write: ``resp``. Errors change nothing (the map's access rules:
+        unmapped, ``ro``, partial strobes, a field's ``limit``)."""
         entry = self._registers.get(addr)
-        if entry is None or entry[1] is None or strb != 0xF:
+        data &= 0xFFFFFFFF
+        if entry is None or entry[2] is None or strb != 0xF or not entry[0].accepts(data):
             return SLVERR
-        return entry[1](data & 0xFFFFFFFF)
+        return entry[2](data)
 
     def _write_input(self, k, data):
         """INPUTk: raw inputs 2k (bits 15:0) and 2k+1 (31:16), signed; AUTOSTART."""
@@ -304,22 +306,18 @@ class ArmDecoderModel:
         return lo | (hi << 16)
 
     def _register_table(self):
-        """One dispatch table by offset: ``offset -> (read(), write(word) -> resp)``.
+        """One dispatch table by offset: ``offset -> (register, read(), write(word) ->
+        resp)``.
 
         Readers and writers are chosen by the register's kind and get its index (its
         element of an array: ``INPUT3`` is kind ``INPUT``, index 3; see
-        :class:`~.regmap.Register`); a writer gets the written fields. ``ro`` registers
-        have no writer (a write gets SLVERR). A register of the map that this table
-        does not know fails here, when the model is built.
+        :class:`~.regmap.Register`); a writer gets the written fields. A register of
+        constants and strobes only reads its constants (ID, CONFIG*, TABLE_CTRL: 0).
+        ``ro`` registers have no writer (a write gets SLVERR). A register of the map
+        that this table does not know fails here, when the model is built.
         """
-        p = self.params
         m = self.map
         readers = {
-            "ID": lambda k: ID_VALUE,
-            "CONFIG0": lambda k: m["CONFIG0"].pack(NEURONS=p.neurons, DIMS=p.dims,
-                                                   LANES=p.lanes),
-            "CONFIG1": lambda k: m["CONFIG1"].pack(WIDTH=p.width, CENTRE_FRAC=p.centre_frac,
-                                                   T_BITS=p.tw),
             "CTRL": lambda k: m["CTRL"].pack(AUTOSTART=int(self.autostart),
                                              IRQ_EN=int(self.irq_en)),
             "STATUS": lambda k: self._read_status(),
@@ -336,7 +334,6 @@ class ArmDecoderModel:
             "PRUNE_AT": lambda k: self.prune_at,
             "DECODES": lambda k: self.decodes,
             "TABLE_INDEX": lambda k: self.table_index,
-            "TABLE_CTRL": lambda k: 0,
             "TABLE_VALID": lambda k: int(self.shadow[0]),
             "TABLE_T": lambda k: self.shadow[1],
             "TABLE_PR": lambda k: self.shadow[2],
@@ -390,8 +387,12 @@ class ArmDecoderModel:
             write = writers[r.kind]
             return lambda data: write(r.index, r.unpack(data), data)
 
-        return {r.offset: (functools.partial(readers[r.kind], r.index), bind_write(r))
-                for r in m}
+        def bind_read(r):
+            if all(f.action in ("const", "strobe") for f in r.fields):
+                return r.constant
+            return functools.partial(readers[r.kind], r.index)
+
+        return {r.offset: (r, bind_read(r), bind_write(r)) for r in m}
 
     def _write_ctrl(self, k, val, data):
         self.autostart = bool(val["AUTOSTART"])
@@ -412,8 +413,6 @@ class ArmDecoderModel:
         return OKAY
 
     def _write_table_index(self, k, val, data):
-        if val["INDEX"] >= self.params.neurons:
-            return SLVERR
         self.table_index = val["INDEX"]
         self.shadow = self._load(self.table_index)
         return OKAY

@@ -13,13 +13,19 @@ Access rules, enforced by the RTL and the golden model alike:
 - while STATUS.BUSY is set every write is an error, nothing changes; reads work.
 - writes honour no byte strobes below a whole register: WSTRB must be 0b1111 or
   the write is an error.
+- a field with a ``limit``: a write of ``limit`` or more to it is an error, nothing
+  changes (TABLE_INDEX: N).
+
+Each field has an ``action`` (:data:`ACTIONS`), what a read returns and what a write
+does; the RTL's register file (``hdl.rtl.registers``) is generated from these, and the
+golden model reads the constants, the strobes and the limits from them too.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
-from .params import DecoderParams, PR_BITS, RAW_BITS, SCALE_BITS, SHIFT_BITS
+from .params import NORM_FRAC, PR_BITS, RAW_BITS, SCALE_BITS, SHIFT_BITS, DecoderParams
 
-__all__ = ["Field", "Register", "RegisterMap", "register_map", "WINDOW_BYTES", "GLOBAL_BASE",
+__all__ = ["ACTIONS", "Field", "Register", "RegisterMap", "register_map", "WINDOW_BYTES", "GLOBAL_BASE",
            "ID_VALUE", "COPRO_ID", "GLOBAL_REGISTERS", "GLOBAL_ADDR", "DecodeResult"]
 
 #: Bytes of one decoder's register window.
@@ -45,13 +51,53 @@ GLOBAL_ADDR = {name: GLOBAL_BASE + off for off, (name, _, _) in GLOBAL_REGISTERS
 ID_VALUE = 0x41524D31
 
 
+#: What a field is, from the bus's side: action -> meaning.
+ACTIONS = {
+    "stored": "held by the register file: a read returns the last value written (or, "
+              "for a volatile field, set by the hardware since)",
+    "strobe": "a write of 1 is a one-cycle pulse to the hardware; reads as 0",
+    "const": "a constant of the decoder's shape (its value); writes are not allowed",
+    "status": "read-only, the hardware's value",
+    "port": "held by the hardware: a read returns its value, a write hands it the data "
+            "(the LFSR: 0 stores 1; TABLE_*: the shadow, replaced by a table load)",
+}
+
+
 @dataclass(frozen=True)
 class Field:
+    """One field of a register.
+
+    ``action`` (:data:`ACTIONS`; default: ``stored`` in an ``rw`` register, ``status``
+    in an ``ro`` one); ``value``: a ``const`` field's value; ``init``: a ``stored``
+    field's reset value; ``limit``: a write of this value or more is refused;
+    ``volatile``: the hardware changes a ``stored`` field too (T_INI's decay, TABLE_INDEX
+    stepped by TABLE_CTRL.NEXT); ``loads``: the write (of 1, for a strobe) loads the
+    table shadow from memory, two cycles more (``docs/arm-decoder.md``, "Timing").
+    """
+
     name: str
     lsb: int
     width: int
     doc: str
     signed: bool = False
+    action: str = ""
+    value: int = 0
+    init: int = 0
+    limit: object = None
+    volatile: bool = False
+    loads: bool = False
+
+    def __post_init__(self):
+        if self.action and self.action not in ACTIONS:
+            raise ValueError(f"field {self.name}: action must be one of {', '.join(ACTIONS)}, "
+                             f"not {self.action!r}")
+
+    @property
+    def storage_width(self):
+        """Bits that hold a stored field: its width, or those of ``limit - 1``."""
+        if self.limit is None:
+            return self.width
+        return max(1, (self.limit - 1).bit_length())
 
     @property
     def mask(self):
@@ -84,10 +130,26 @@ class Register:
     fields: tuple = field(default_factory=tuple)
     kind: str = ""
     index: int = 0
+    window: bool = False
+
+    #: Actions a field of an ``rw`` / ``ro`` register may have.
+    _ACTIONS = {"rw": ("stored", "strobe", "port"), "ro": ("const", "status")}
 
     def __post_init__(self):
         if not self.kind:
             object.__setattr__(self, "kind", self.name)
+        default = "stored" if self.access == "rw" else "status"
+        fields = tuple(f if f.action else replace(f, action=default) for f in self.fields)
+        object.__setattr__(self, "fields", fields)
+        for f in fields:
+            if f.action not in self._ACTIONS[self.access]:
+                raise ValueError(f"{self.name}.{f.name}: an {self.access} register has no "
+                                 f"{f.action} field")
+            if (f.volatile or f.limit is not None) and f.action != "stored":
+                raise ValueError(f"{self.name}.{f.name}: only a stored field is volatile or "
+                                 "limited")
+        if self.window and self.access != "ro":
+            raise ValueError(f"{self.name}: a window is read-only")
 
     @property
     def in_array(self):
@@ -107,6 +169,14 @@ class Register:
 
     def unpack(self, word):
         return {f.name: f.get(word) for f in self.fields}
+
+    def constant(self):
+        """The word a register of ``const`` fields reads (the others' bits 0)."""
+        return self.pack(**{f.name: f.value for f in self.fields if f.action == "const"})
+
+    def accepts(self, word):
+        """A write of ``word`` passes every field's ``limit``."""
+        return all(f.get(word) < f.limit for f in self.fields if f.limit is not None)
 
 
 class RegisterMap:
@@ -176,16 +246,21 @@ def register_map(params=None):
     R, F = Register, Field
     regs = [
         R("ID", 0x000, "ro", "Identification.",
-          (F("ID", 0, 32, '0x41524D31, ASCII "ARM1".'),)),
+          (F("ID", 0, 32, '0x41524D31, ASCII "ARM1".', action="const", value=ID_VALUE),)),
         R("CONFIG0", 0x004, "ro", "Shape of this decoder.",
-          (F("NEURONS", 0, 16, "N."), F("DIMS", 16, 8, "n."), F("LANES", 24, 8, "L."))),
+          (F("NEURONS", 0, 16, "N.", action="const", value=p.neurons),
+           F("DIMS", 16, 8, "n.", action="const", value=p.dims),
+           F("LANES", 24, 8, "L.", action="const", value=p.lanes))),
         R("CONFIG1", 0x008, "ro", "Number formats of this decoder.",
-          (F("WIDTH", 0, 8, "W, bits of a normalised input."),
-           F("CENTRE_FRAC", 8, 8, "F_C, centre fraction bits below the input LSB."),
-           F("T_BITS", 16, 8, "Bits of T, T_ini, T_min and a distance."))),
+          (F("WIDTH", 0, 8, "W, bits of a normalised input.", action="const", value=p.width),
+           F("CENTRE_FRAC", 8, 8, "F_C, centre fraction bits below the input LSB.",
+             action="const", value=p.centre_frac),
+           F("T_BITS", 16, 8, "Bits of T, T_ini, T_min and a distance.", action="const",
+             value=tw))),
         R("CTRL", 0x00C, "rw", "Control. START and CLEAR read as 0.",
-          (F("START", 0, 1, "Write 1: decode the inputs in INPUT."),
-           F("CLEAR", 1, 1, "Write 1: mark every neuron unused and zero the table (N/L cycles)."),
+          (F("START", 0, 1, "Write 1: decode the inputs in INPUT.", action="strobe"),
+           F("CLEAR", 1, 1, "Write 1: mark every neuron unused and zero the table (N/L cycles).",
+             action="strobe"),
            F("AUTOSTART", 2, 1, "1: a write to the last INPUT word starts a decode."),
            F("IRQ_EN", 3, 1, "1: the irq output follows STATUS.DONE."))),
         R("STATUS", 0x010, "ro", "State and outcome of the last decode.",
@@ -203,9 +278,9 @@ def register_map(params=None):
         R("CYCLES", 0x01C, "ro", "Clock cycles the last decode took, START to DONE.",
           (F("CYCLES", 0, 32, ""),)),
         R("LFSR", 0x020, "rw", "State of the 16-bit LFSR that stands for rnd(); a write of 0 stores 1.",
-          (F("STATE", 0, 16, ""),)),
+          (F("STATE", 0, 16, "", action="port"),)),
         R("T_INI", 0x024, "rw", "T_ini, the threshold of a new neuron; eq. (3) decays it.",
-          (F("VALUE", 0, tw, ""),)),
+          (F("VALUE", 0, tw, "", volatile=True),)),
         R("T_MIN", 0x028, "rw", "T_min of eqs. (2) and (3).", (F("VALUE", 0, tw, ""),)),
         R("PR_MIN", 0x02C, "rw", "Pr_min of step 5.", (F("VALUE", 0, PR_BITS, ""),)),
         R("RATES", 0x030, "rw", "The rates of eqs. (1)-(3) and step 5 as shifts: rate = 2**-shift.",
@@ -216,17 +291,20 @@ def register_map(params=None):
           (F("VALUE", 0, 16, ""),)),
         R("DECODES", 0x038, "ro", "Decodes since reset (wraps).", (F("VALUE", 0, 32, ""),)),
         R("TABLE_INDEX", 0x040, "rw", "Neuron that the TABLE_* registers show; a write (< N) loads them from memory.",
-          (F("INDEX", 0, 16, ""),)),
+          (F("INDEX", 0, 16, "", limit=p.neurons, volatile=True, loads=True),)),
         R("TABLE_CTRL", 0x044, "rw", "Table access. Reads as 0.",
-          (F("COMMIT", 0, 1, "Write 1: store TABLE_* into the neuron at TABLE_INDEX."),
-           F("NEXT", 1, 1, "Write 1: then step TABLE_INDEX by one (wrapping) and load TABLE_* from it."))),
-        R("TABLE_VALID", 0x048, "rw", "Neuron in use.", (F("VALID", 0, 1, ""),)),
-        R("TABLE_T", 0x04C, "rw", "Threshold T_j.", (F("VALUE", 0, tw, ""),)),
-        R("TABLE_PR", 0x050, "rw", "Deactivation parameter Pr_j.", (F("VALUE", 0, PR_BITS, ""),)),
+          (F("COMMIT", 0, 1, "Write 1: store TABLE_* into the neuron at TABLE_INDEX.",
+             action="strobe"),
+           F("NEXT", 1, 1, "Write 1: then step TABLE_INDEX by one (wrapping) and load TABLE_* from it.",
+             action="strobe", loads=True))),
+        R("TABLE_VALID", 0x048, "rw", "Neuron in use.", (F("VALID", 0, 1, "", action="port"),)),
+        R("TABLE_T", 0x04C, "rw", "Threshold T_j.", (F("VALUE", 0, tw, "", action="port"),)),
+        R("TABLE_PR", 0x050, "rw", "Deactivation parameter Pr_j.",
+          (F("VALUE", 0, PR_BITS, "", action="port"),)),
     ]
     for i in range(p.dims):
         regs.append(R(f"TABLE_C{i}", OFF_TABLE_C + 4 * i, "rw", "Centre coordinate C_j,k.",
-                      (F("VALUE", 0, cw, ""),), kind="TABLE_C", index=i))
+                      (F("VALUE", 0, cw, "", action="port"),), kind="TABLE_C", index=i))
     for k in range(p.input_words):
         fs = [F("LO", 0, RAW_BITS, "raw input 2k (signed).", signed=True)]
         if 2 * k + 1 < p.dims:
@@ -238,11 +316,13 @@ def register_map(params=None):
                       (F("VALUE", 0, RAW_BITS, "", signed=True),), kind="NORM_OFFSET", index=i))
         regs.append(R(f"NORM_SCALE{i}", OFF_NORM + 8 * i + 4, "rw",
                       "Normaliser gain of input k, 12 fraction bits (unsigned).",
-                      (F("VALUE", 0, SCALE_BITS, ""),), kind="NORM_SCALE", index=i))
+                      (F("VALUE", 0, SCALE_BITS, "", init=1 << NORM_FRAC),), kind="NORM_SCALE",
+                      index=i))
     for k in range(p.active_words):
         regs.append(R(f"ACTIVE{k}", OFF_ACTIVE + 4 * k, "ro",
                       "Active neuron indices 2k and 2k+1 of the last decode (0xFFFF past COUNT).",
-                      (F("LO", 0, 16, ""), F("HI", 16, 16, "")), kind="ACTIVE", index=k))
+                      (F("LO", 0, 16, ""), F("HI", 16, 16, "")), kind="ACTIVE", index=k,
+                      window=True))
     return RegisterMap(regs)
 
 
