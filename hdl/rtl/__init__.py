@@ -10,6 +10,13 @@
 ``neuron_unit.py``        neuron unit: counter, lanes, trackers, update pass
 ``control.py``            control unit: the decode FSM
 ``bus.py``                AXI4-Lite slave and the internal register bus
+``registers.py``          ``RegisterFile``: the register map as a register file behind
+                          the internal register bus (address decoding, access rules,
+                          SLVERR), generated from ``hdl.contract.regmap``
+``engine_request.py``     ``EngineRequest``: a decoder's request for its engine, BUSY
+``table_port.py``         ``TablePort``: the TABLE_* registers' neuron, its load and
+                          commit, the high-water mark H
+``active_list.py``        ``ActiveList``: the active list behind the ACTIVE registers
 ``decoder_state.py``      ``DecoderState``: a decoder's registers, memory, LFSR, results
 ``decode_engine.py``      ``DecodeEngine``: control, normaliser, neuron unit, multipliers
 ``engine_selector.py``    ``EngineSelector``: one engine for several decoders of a shape

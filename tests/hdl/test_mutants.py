@@ -22,8 +22,9 @@ from pathlib import Path
 
 import pytest
 
-from hdl.rtl import (bus, centre_update, control, decoder_state, distance, neuron_unit,
-                     normaliser, pruning, threshold_update)
+from hdl.rtl import (active_list, bus, centre_update, control, decoder_state, distance,
+                     neuron_unit, normaliser, pruning, registers, table_port,
+                     threshold_update)
 from hdl.contract.errors import MbaError
 from hdl.contract.model import ArmDecoderModel, SLVERR
 from hdl.contract.params import DecoderParams, LearningParams
@@ -88,7 +89,7 @@ MUTANTS = {
         "self.wr_en[l].eq(create)", "rtl"),
     "create_keeps_high_water_mark": ("high-water mark", neuron_unit,
         "self.rows_new.eq(rows + 1)", "self.rows_new.eq(rows)", "rtl"),
-    "bus_store_misses_high_water_mark": ("high-water mark", decoder_state,
+    "bus_store_misses_high_water_mark": ("high-water mark", table_port,
         "with m.Elif(commit & shadow.valid & (table_row >= rows)):",
         "with m.Elif(commit & shadow.valid & (table_row > rows)):", "rtl"),
     "clear_stops_a_row_early": ("control FSM", control,
@@ -99,31 +100,33 @@ MUTANTS = {
     "cycle_count_from_zero": ("control FSM", control,
         "m.d.sync += [phase.eq(Phase.NORM), k.eq(0), count.eq(1)]",
         "m.d.sync += [phase.eq(Phase.NORM), k.eq(0), count.eq(0)]", "rtl"),
-    "writes_while_busy_accepted": ("register file (bus response)", decoder_state,
+    "writes_while_busy_accepted": ("register file (bus response)", registers,
         "may_write.eq(bus.write & ~self.busy & (bus.wstrb == 0b1111))",
         "may_write.eq(bus.write & (bus.wstrb == 0b1111))", "busy"),
-    "partial_strobe_write_carried_out": ("register file (write enable)", decoder_state,
+    "partial_strobe_write_carried_out": ("register file (write enable)", registers,
         "may_write.eq(bus.write & ~self.busy & (bus.wstrb == 0b1111))",
         "may_write.eq(bus.write & ~self.busy)", "rtl"),
-    "read_only_writable": ("register file (bus response)", decoder_state,
-        "wr_ok.eq(low_ok & C(writable, 64).bit_select(widx, 1)),",
-        "wr_ok.eq(low_ok & C(mapped, 64).bit_select(widx, 1)),", "rtl"),
-    "table_index_unchecked": ("register file (bus response)", decoder_state,
-        "with m.If(index_ok):", "with m.If(1):", "rtl"),
-    "table_index_refused_with_okay": ("register file (bus response)", decoder_state,
-        "wr_err.eq(~(wr_ok & may_write) | (hit(\"TABLE_INDEX\") & ~index_ok))",
+    "read_only_writable": ("register file (bus response)", registers,
+        "wr_ok.eq(low_ok & C(writable, 1 << fb).bit_select(widx, 1)),",
+        "wr_ok.eq(low_ok & C(mapped, 1 << fb).bit_select(widx, 1)),", "rtl"),
+    "table_index_unchecked": ("register file (bus response)", registers,
+        "with m.If(ok) if ok is not None else contextlib.nullcontext():",
+        "with contextlib.nullcontext():", "rtl"),
+    "table_index_refused_with_okay": ("register file (bus response)", registers,
+        "wr_err.eq(~(wr_ok & may_write) | refused.any())",
         "wr_err.eq(~(wr_ok & may_write))",
         "rtl"),
     "count_misses_the_last_cycle": ("register file (RESULT)", decoder_state,
         "with m.If(mine):\n            m.d.sync += count.eq(eng.count_next)",
         "with m.If(mine & ~eng.finish):\n            m.d.sync += count.eq(eng.count_next)",
         "decoder-formal"),
-    "created_row_not_counted": ("high-water mark", decoder_state,
-        "m.d.sync += rows.eq(eng.rows_new)", "m.d.sync += rows.eq(eng.rows_new - 1)",
+    "created_row_not_counted": ("high-water mark", table_port,
+        "m.d.sync += rows.eq(self.rows_new)", "m.d.sync += rows.eq(self.rows_new - 1)",
         "decoder-formal"),
-    "active_past_count_not_none": ("active list", decoder_state,
-        "act_hi = Mux((kword << 1) + 1 < count, act_hi, INDEX_NONE)",
-        "act_hi = Mux((kword << 1) + 1 <= count, act_hi, INDEX_NONE)", "decoder-formal"),
+    "active_past_count_not_none": ("active list", active_list,
+        "act_hi = Mux((kword << 1) + 1 < self.count, data[1], INDEX_NONE)",
+        "act_hi = Mux((kword << 1) + 1 <= self.count, data[1], INDEX_NONE)",
+        "decoder-formal"),
     "update_walk_one_cycle_short": ("control FSM", control,
         "last.eq(self.updates + (UPDATE_LATENCY - 2))",
         "last.eq(self.updates + (UPDATE_LATENCY - 3))", "decoder-formal"),
@@ -260,7 +263,7 @@ def test_the_unmutated_rtl_passes_the_killers(monkeypatch, tmp_path):
     same = "with m.If(k == last):"
     assert kill_rtl(monkeypatch, control, same, same) is None
     same = "may_write.eq(bus.write & ~self.busy"
-    assert kill_busy(monkeypatch, decoder_state, same, same) is None
+    assert kill_busy(monkeypatch, registers, same, same) is None
     same = "read_first = Signal()"
     assert kill_formal(monkeypatch, bus, same, same, tmp_path) is None
 
