@@ -189,7 +189,7 @@ def bridge_verilog(decoders, learning=None, *, divisor, name="mba_bridge"):
                        name=name)
 
 
-def prove_equivalent(gold, gate, *, top, cwd, renames=None):
+def prove_equivalent(gold, gate, *, top, cwd, renames=None, structural=True):
     """Prove with yosys that two Verilog texts of module ``top`` are the same circuit.
 
     Both are elaborated (``proc``, ``flatten``, memories kept whole), paired net by net
@@ -200,6 +200,12 @@ def prove_equivalent(gold, gate, *, top, cwd, renames=None):
     a refactor that moves registers between modules), not for a change of state
     encoding.
 
+    ``structural=False`` is for two sources of one circuit (a refactor): their
+    combinational nets' names (Amaranth's numbered ``$N``, a name that now means another
+    signal) need not agree, so only flip-flops, memories and ports pair (every other
+    net is made private), and nothing is merged by structure (which assumes the same
+    netlist): each flip-flop's next state is proven by SAT from the paired ones.
+
     Parameters
     ----------
     gold, gate : str
@@ -209,8 +215,12 @@ def prove_equivalent(gold, gate, *, top, cwd, renames=None):
     cwd : str or os.PathLike
         A directory to work in.
     renames : dict of str to str, optional
-        Flattened net names of ``gate`` to give the names they have in ``gold`` before
-        pairing (a register moved into another module has another hierarchical name).
+        Flattened names of ``gate``'s nets and memories to give the names they have in
+        ``gold`` before pairing (a register or a memory moved into another module has
+        another hierarchical name). A name that is not there, or a new name that is
+        taken, is an error.
+    structural : bool
+        ``gate`` is ``gold`` rewritten as text (the same netlist); see above.
 
     Returns
     -------
@@ -226,15 +236,24 @@ def prove_equivalent(gold, gate, *, top, cwd, renames=None):
         f"read_verilog {side}.v; hierarchy -top {top}; proc; flatten; rename {top} {side}; "
         f"design -stash {side}; " for side in ("gold", "gate"))
     (cwd / "renames.ys").write_text("cd gate\n" + "".join(
-        f"rename {_yosys_id(a)} {_yosys_id(b)}\n" for a, b in (renames or {}).items()) + "cd ..\n")
+        _rename(a, b) for a, b in (renames or {}).items()) + "cd ..\n")
     script = (design + "design -copy-from gold -as gold gold; "
-              "design -copy-from gate -as gate gate; script renames.ys; "
-              "memory -nomap; opt_clean; async2sync; "
+              "design -copy-from gate -as gate gate; "
+              "memory -nomap; script renames.ys; "
+              + ("" if structural else "rename -hide w:* t:$dff %x:+[Q] w:* %i %d; ")
+              + "opt_clean; async2sync; "
               "equiv_make gold gate equiv; hierarchy -top equiv; opt_clean; "
-              "equiv_struct -icells; equiv_simple -short; "
+              + ("equiv_struct -icells; " if structural else "") + "equiv_simple -short; "
               "tee -o equiv_status.txt equiv_status -assert")
     run_yosys(script, cwd)
     return (cwd / "equiv_status.txt").read_text()
+
+
+def _rename(old, new):
+    """yosys commands that rename net or memory ``old`` to ``new`` (after ``memory
+    -nomap``: a memory is a ``$mem_v2`` cell, paired by its name and its MEMID)."""
+    b = _yosys_id(new)
+    return f"rename {_yosys_id(old)} {b}\nsetparam -set MEMID \"\\{new}\" {b} t:$mem_v2 %i\n"
 
 
 def _yosys_id(name):

@@ -3,11 +3,17 @@ proves each rewrite equivalent to the original netlist (``hdl.flow.verilog.prove
 for a decoder and for a coprocessor of two decoders of different shapes (lanes 1
 and 2, one and two inputs: the shared-engine and the multi-lane paths).
 The default five-decoder coprocessor of the closed loop is proven by
-``bench/prove_rewrites.py`` (minutes; docs/verification.md)."""
+``bench/prove_rewrites.py`` (minutes; docs/verification.md).
+
+``structural=False`` (a refactor: two sources of one circuit, only the flip-flops pair):
+it proves the rewrite too, and refuses a register file that acknowledges late. The
+register file's refactor itself is proven against its revision by
+``bench/prove_refactor.py``."""
 
 import pytest
 
 from hdl.contract.errors import MbaError
+from hdl.rtl import registers
 from hdl.contract.params import DecoderParams
 from hdl.flow.verilog import coprocessor_verilog, decoder_verilog, prove_equivalent, simulation_verilog
 
@@ -41,3 +47,24 @@ def test_a_wrong_rewrite_is_refused(tmp_path):
     assert wrong != gate
     with pytest.raises(MbaError, match="unproven"):
         prove_equivalent(text, wrong, top=top, cwd=tmp_path)
+
+
+def test_a_refactor_proof_pairs_the_flip_flops_only(tmp_path):
+    text, top = DESIGNS["decoder-N8-n1-L1"]()
+    status = prove_equivalent(text, simulation_verilog(text, "proven"), top=top, cwd=tmp_path,
+                              structural=False)
+    assert "Equivalence successfully proven!" in status
+
+
+def test_a_refactor_proof_refuses_a_late_acknowledge(monkeypatch, tmp_path):
+    """Every request of the mutated register file takes the table load's path: its
+    acknowledge two cycles late."""
+    from test_mutants import mutated
+    text, top = DESIGNS["decoder-N8-n1-L1"]()
+    with mutated(monkeypatch, registers,
+                 "m.d.sync += [stage.eq(1), err.eq(Mux(bus.write, wr_err, ~rd_ok))]",
+                 "m.d.sync += [stage.eq(2), err.eq(Mux(bus.write, wr_err, ~rd_ok))]"):
+        late, _ = DESIGNS["decoder-N8-n1-L1"]()
+    assert late != text
+    with pytest.raises(MbaError, match="unproven"):
+        prove_equivalent(text, late, top=top, cwd=tmp_path, structural=False)
