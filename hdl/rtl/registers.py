@@ -12,7 +12,8 @@ its action (:data:`~hdl.contract.regmap.ACTIONS`):
 ``strobe``  ``stb`` (out): the write's bit, in the cycle of the write
 ``const``   no port: the map's value
 ``status``  ``r_data`` (in): what a read returns
-``port``    ``r_data`` (in); ``w_stb``, ``w_data`` (out): the write, zero otherwise
+``port``    ``r_data`` (in); ``w_stb``, ``w_data`` (out): the write's strobe, and the
+            field's bits of the bus's write data (valid with ``w_stb``)
 ==========  ===================================================================
 
 A writable register has ``w_stb`` (out) too: a write of it is carried out this cycle.
@@ -192,7 +193,8 @@ class RegisterFile(wiring.Component):
 
     def _storage(self, m):
         """The stored fields' registers, by (register, field) name; a volatile field
-        takes the hardware's ``set_data`` (the bus's writes come later and win)."""
+        takes the hardware's ``set_data`` (the bus's writes come later and win). Also
+        the port fields' ``w_data``."""
         stored = {}
         for r in self.fixed:
             for f in r.fields:
@@ -206,6 +208,10 @@ class RegisterFile(wiring.Component):
                     with m.If(port.set):
                         m.d.sync += reg.eq(port.set_data)
                 stored[r.name, f.name] = reg
+            for f in r.fields:
+                if f.action == "port":     # the data always, valid with w_stb
+                    port = getattr(getattr(self, r.name), f.name)
+                    m.d.comb += port.w_data.eq(self.bus.wdata[f.lsb:f.lsb + f.width])
         return stored
 
     def _decode(self, m):
@@ -297,7 +303,7 @@ class RegisterFile(wiring.Component):
                         with m.If(bits):
                             m.d.sync += stage.eq(2)
                 else:
-                    m.d.comb += [port.w_stb.eq(1), port.w_data.eq(bits)]
+                    m.d.comb += port.w_stb.eq(1)
 
 
 def _mux_tree(entries, sel):

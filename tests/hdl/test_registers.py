@@ -165,6 +165,10 @@ def _record(ctx, dut, effects):
         if member.flow.name != "Out" or path[0] in ("bus", "load"):
             continue
         name = path[-1]
+        if name == "w_data":            # valid with its w_stb
+            strobe = getattr(getattr(dut, path[0]), path[1]).w_stb
+            if not ctx.get(strobe) or not ctx.get(value):
+                continue
         if name in ("w_stb", "stb", "w_data") and ctx.get(value):
             effects[tuple(path) if len(path) == 3 else (path[0], name)] = ctx.get(value)
 
