@@ -37,8 +37,10 @@ DESIGNS = {
     "coprocessor N8n1 + N8n2L2":
         ("coprocessor_verilog([DecoderParams(neurons=8, dims=1), "
          "DecoderParams(neurons=8, lanes=2)])", "mba_coprocessor"),
+    "coprocessor 2 x N8n1 (shared engine)":
+        ("coprocessor_verilog([DecoderParams(neurons=8, dims=1)] * 2)", "mba_coprocessor"),
 }
-SMALL = ("decoder N8 n1 L1", "coprocessor N8n1 + N8n2L2")
+SMALL = ("decoder N8 n1 L1", "coprocessor N8n1 + N8n2L2", "coprocessor 2 x N8n1 (shared engine)")
 IMPORTS = ("from hdl.contract.params import DecoderParams; "
            "from hdl.flow.verilog import decoder_verilog, coprocessor_verilog; "
            "from sim.loop import agent_shapes")
@@ -160,7 +162,7 @@ def _agent_shapes():
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--against", default="8e8e67f", metavar="REV")
-    ap.add_argument("--small", action="store_true", help="the two small designs only")
+    ap.add_argument("--small", action="store_true", help="the small designs only")
     args = ap.parse_args(argv)
     failed = 0
     with tempfile.TemporaryDirectory(prefix="mba-refactor-") as tmp:

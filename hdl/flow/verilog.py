@@ -202,9 +202,11 @@ def prove_equivalent(gold, gate, *, top, cwd, renames=None, structural=True):
 
     ``structural=False`` is for two sources of one circuit (a refactor): their
     combinational nets' names (Amaranth's numbered ``$N``, a name that now means another
-    signal) need not agree, so only flip-flops, memories and ports pair (every other
-    net is made private), and nothing is merged by structure (which assumes the same
-    netlist): each flip-flop's next state is proven by SAT from the paired ones.
+    signal) need not agree, so only flip-flops and ports pair (every other net is made
+    private), memories become flip-flops named by word (``memory_map``: yosys orders a
+    memory's read ports by no rule that two netlists share), and nothing is merged by
+    structure (which assumes the same netlist): each flip-flop's next state is proven by
+    SAT from the paired ones.
 
     Parameters
     ----------
@@ -240,7 +242,8 @@ def prove_equivalent(gold, gate, *, top, cwd, renames=None, structural=True):
     script = (design + "design -copy-from gold -as gold gold; "
               "design -copy-from gate -as gate gate; "
               "memory -nomap; script renames.ys; "
-              + ("" if structural else "rename -hide w:* t:$dff %x:+[Q] w:* %i %d; ")
+              + ("" if structural else
+                 "memory_map; rename -hide w:* t:$dff %x:+[Q] w:* %i %d; ")
               + "opt_clean; async2sync; "
               "equiv_make gold gate equiv; hierarchy -top equiv; opt_clean; "
               + ("equiv_struct -icells; " if structural else "") + "equiv_simple -short; "
