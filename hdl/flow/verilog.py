@@ -189,16 +189,18 @@ def bridge_verilog(decoders, learning=None, *, divisor, name="mba_bridge"):
                        name=name)
 
 
-def prove_equivalent(gold, gate, *, top, cwd, renames=None):
+def prove_equivalent(gold, gate, *, top, cwd, renames=None, structural=True):
     """Prove with yosys that two Verilog texts of module ``top`` are the same circuit.
 
     Both are elaborated (``proc``, ``flatten``, memories kept whole), paired net by net
-    by name (``equiv_make``), merged where their structure agrees
-    (``equiv_struct -icells``), and the rest proven by SAT (``equiv_simple``); the check
-    fails unless every pair is proven (``equiv_status -assert``). Registers pair by name,
-    so this is a proof for changes that keep every register (the simulators' rewrites,
-    a refactor that moves registers between modules), not for a change of state
-    encoding.
+    by name (``equiv_make``), merged where their structure agrees (``equiv_struct
+    -icells``, unless ``structural`` is False), and the rest proven by SAT
+    (``equiv_simple``); the check fails unless every pair is proven (``equiv_status
+    -assert``). Registers pair by name, so this is a proof for changes that keep every
+    register (the simulators' rewrites, a refactor that moves registers between
+    modules), not for a change of state encoding. Names with a ``$`` (Amaranth's
+    numbered ``$17``, ``prune$47``) are made private first: their numbers follow the
+    order of elaboration, so in two sources the same name may be two different nets.
 
     Parameters
     ----------
@@ -209,8 +211,13 @@ def prove_equivalent(gold, gate, *, top, cwd, renames=None):
     cwd : str or os.PathLike
         A directory to work in.
     renames : dict of str to str, optional
-        Flattened net names of ``gate`` to give the names they have in ``gold`` before
-        pairing (a register moved into another module has another hierarchical name).
+        Flattened names of ``gate``'s nets and memories to give the names they have in
+        ``gold`` before pairing (a register or a memory moved into another module has
+        another hierarchical name; a memory pairs by its name too, ``MEMID``).
+    structural : bool
+        Merge by structure first: fast where the two have the same structure (the
+        rewrites), but it pairs the inputs of two cells of a kind that drive a pair, and
+        where the structure differs (a refactor) such a pair may be unprovable.
 
     Returns
     -------
@@ -225,13 +232,16 @@ def prove_equivalent(gold, gate, *, top, cwd, renames=None):
     design = "".join(
         f"read_verilog {side}.v; hierarchy -top {top}; proc; flatten; rename {top} {side}; "
         f"design -stash {side}; " for side in ("gold", "gate"))
+    # after ``memory -nomap``, when a memory is a cell that ``rename`` can reach
     (cwd / "renames.ys").write_text("cd gate\n" + "".join(
-        f"rename {_yosys_id(a)} {_yosys_id(b)}\n" for a, b in (renames or {}).items()) + "cd ..\n")
+        f"rename {_yosys_id(a)} {_yosys_id(b)}\n"
+        f"setparam -set MEMID \"\\{b}\" t:$mem_v2 c:{_yosys_id(b)} %i\n"
+        for a, b in (renames or {}).items()) + "cd ..\n")
     script = (design + "design -copy-from gold -as gold gold; "
-              "design -copy-from gate -as gate gate; script renames.ys; "
-              "memory -nomap; opt_clean; async2sync; "
+              "design -copy-from gate -as gate gate; memory -nomap; script renames.ys; "
+              "rename -hide w:*$*; opt_clean; async2sync; "
               "equiv_make gold gate equiv; hierarchy -top equiv; opt_clean; "
-              "equiv_struct -icells; equiv_simple -short; "
+              + ("equiv_struct -icells; " if structural else "") + "equiv_simple -short; "
               "tee -o equiv_status.txt equiv_status -assert")
     run_yosys(script, cwd)
     return (cwd / "equiv_status.txt").read_text()
