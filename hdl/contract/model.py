@@ -24,7 +24,9 @@ from .params import (INDEX_NONE, NORM_CYCLES, NORM_FRAC, PR_ONE, RAW_BITS, SCAN_
 from .regmap import ID_VALUE, DecodeResult, register_map
 
 __all__ = ["ArmDecoderModel", "DecodeResult", "OKAY", "SLVERR", "decode_cycles",
-           "clear_cycles", "normalise", "pipeline_cycles"]
+           "clear_cycles", "normalise", "pipeline_cycles", "phase_cycles", "scan_rows",
+           "manhattan", "is_active", "update_order", "lowest_unused", "nearest", "candidate",
+           "decide", "prune_draw", "centre_update", "decay"]
 
 OKAY = 0
 SLVERR = 2
@@ -51,8 +53,14 @@ def pipeline_cycles(rows, updated):
     """NORM, SCAN of ``rows`` words per bank, DECIDE and, unless a neuron was created
     (``updated`` 0), UPDATE of ``updated`` neurons:
     NORM_CYCLES + R + SCAN_LATENCY + 1 (+ u + UPDATE_LATENCY - 1 when u > 0)."""
-    cycles = NORM_CYCLES + rows + SCAN_LATENCY + 1
-    return cycles + (updated + UPDATE_LATENCY - 1 if updated else 0)
+    return sum(cycles for _, cycles in phase_cycles(rows, updated))
+
+
+def phase_cycles(rows, updated):
+    """The phases of a decode in order, with their cycles: ``[(name, cycles), ...]``
+    (UPDATE left out when a neuron was created)."""
+    phases = [("NORM", NORM_CYCLES), ("SCAN", rows + SCAN_LATENCY), ("DECIDE", 1)]
+    return phases + ([("UPDATE", updated + UPDATE_LATENCY - 1)] if updated else [])
 
 
 def clear_cycles(params):
@@ -65,6 +73,76 @@ def normalise(raw, offset, scale, width):
     v = ((raw - offset) * scale) >> NORM_FRAC
     top = (1 << width) - 1
     return 0 if v < 0 else top if v > top else v
+
+
+# One decode's arithmetic, step by step (docs/arm-decoder.md, section 5): ArmDecoderModel's
+# decode() is made of these, and each RTL block is tested against its own
+# (tests/hdl/test_blocks.py).
+
+def manhattan(s, c):
+    """Step 2: d(S, C) = sum_i |S_i - C_i| (``c`` may hold one row of centres per
+    coordinate: then an array of distances)."""
+    return sum(abs(ci - si) for si, ci in zip(s, c))
+
+
+def is_active(d, t, valid):
+    """Step 4's test: the neuron is in use and d < T (also on arrays)."""
+    return valid & (d < t)
+
+
+def update_order(active, lanes):
+    """The order in which the neurons ``active`` are updated and listed: by bank
+    (j mod L), then by address (j div L)."""
+    return sorted(active, key=lambda j: (j % lanes, j // lanes))
+
+
+def lowest_unused(valid, top, used):
+    """Step 3's neuron, the lowest unused index (given that one is unused): ``top`` (H)
+    when the ``used`` neurons in use are those below it."""
+    return top if top < len(valid) and used == top else int(np.argmin(valid))
+
+
+def nearest(d, valid):
+    """The neuron in use nearest to S (lowest index on a tie), which takes S when the
+    memory is full."""
+    far = np.iinfo(np.int64).max
+    return int(np.argmin(np.where(np.asarray(valid, dtype=bool), d, far)))
+
+
+def candidate(active, pr):
+    """Step 5's candidate: the active neuron of lowest Pr (lowest index on a tie)."""
+    return min(active, key=lambda j: (int(pr[j]), j))
+
+
+def decide(active, free, crowded):
+    """What a decode does with ``active`` neurons active, ``free`` whether one is unused
+    and ``crowded`` whether used >= PRUNE_AT: ``(create, full, updated, draw)``. None
+    active: a create (step 3, ``updated`` 0) when one is free, else the memory is full
+    and the nearest neuron is updated (``updated`` 1); otherwise the active ones are,
+    and step 5 draws rnd() when several are and the memory is crowded."""
+    if not active:
+        return (True, False, 0, False) if free else (False, True, 1, False)
+    return False, False, active, active >= 2 and crowded
+
+
+def prune_draw(lfsr, pr):
+    """Step 5's draw for a candidate of Pr ``pr``: the LFSR's next state, and whether
+    rnd() > Pr (the candidate is pruned)."""
+    lfsr = lfsr_next(lfsr)
+    return lfsr, lfsr > pr
+
+
+def centre_update(c, s, t, alpha_shift, cw):
+    """Eq. (1) for one coordinate:
+    C' = clamp(C + floor(T (S - C) / 2**(cw + alpha_shift)), 0, 2**cw - 1)."""
+    v = c + ((t * (s - c)) >> (cw + alpha_shift))
+    top = (1 << cw) - 1
+    return 0 if v < 0 else top if v > top else v
+
+
+def decay(x, floor, shift):
+    """Eqs. (2) and (3) and step 5's Pr decay: x' = x - floor((x - floor) / 2**shift)."""
+    return x - ((x - floor) >> shift)
 
 
 def _sext(v, bits):
@@ -188,47 +266,38 @@ class ArmDecoderModel:
         top = self._top
         c, t, pr, valid = self.c, self.t, self.pr, self.valid
         # Step 2: Manhattan distance to every neuron; step 4's test d < T.
-        d = np.abs(c[0, :top] - s[0])
-        for i in range(1, p.dims):
-            d += np.abs(c[i, :top] - s[i])
-        act = np.flatnonzero(valid[:top] & (d < t[:top])).tolist()
-        if p.lanes > 1:
-            L = p.lanes
-            act.sort(key=lambda j: (j % L, j // L))
+        d = manhattan(s, c[:, :top])
+        act = update_order(np.flatnonzero(is_active(d, t[:top], valid[:top])).tolist(),
+                           p.lanes)
         used = self._used
 
         created = pruned = None
-        full = False
-        if not act:
-            if used < p.neurons:
-                # Step 3: a new neuron at the lowest unused index.
-                j = top if top < p.neurons and (used == top) else int(np.argmin(valid))
-                for i in range(p.dims):
-                    c[i, j] = s[i]
-                t[j] = self.t_ini
-                pr[j] = PR_ONE
-                valid[j] = True
-                self._used += 1
-                if j >= self._top:
-                    self._top = j + 1
-                created = j
-                result_active = (j,)
-                updated = 0
-            else:
+        create, full, updated, draw = decide(len(act), used < p.neurons,
+                                             used >= self.prune_at)
+        if create:
+            # Step 3: a new neuron at the lowest unused index.
+            j = lowest_unused(valid, top, used)
+            for i in range(p.dims):
+                c[i, j] = s[i]
+            t[j] = self.t_ini
+            pr[j] = PR_ONE
+            valid[j] = True
+            self._used += 1
+            if j >= self._top:
+                self._top = j + 1
+            created = j
+            result_active = (j,)
+        else:
+            if full:
                 # Memory full: the nearest neuron (lowest index on a tie) takes S.
-                full = True
-                act = [int(np.argmin(d))]
-        if act:
-            n_act = len(act)
+                act = [nearest(d, valid[:top])]
             # Step 5: pruning decision, from the Pr values before this decode.
-            if n_act >= 2 and used >= self.prune_at:
-                cand = min(act, key=lambda j: (int(pr[j]), j))
-                self.lfsr = lfsr_next(self.lfsr)
-                if self.lfsr > pr[cand]:
+            if draw:
+                cand = candidate(act, pr)
+                self.lfsr, prune = prune_draw(self.lfsr, int(pr[cand]))
+                if prune:
                     pruned = cand
             # Step 4: eqs. (1) and (2) for every active neuron, Pr decay of step 5.
-            shift = cw + self.alpha_shift
-            top_c = (1 << cw) - 1
             g, e = self.gamma_shift, self.eta_shift
             for j in act:
                 if j == pruned:
@@ -239,18 +308,14 @@ class ArmDecoderModel:
                     continue
                 tj = int(t[j])
                 for i in range(p.dims):
-                    cij = int(c[i, j])
-                    v = cij + ((tj * (s[i] - cij)) >> shift)
-                    c[i, j] = 0 if v < 0 else top_c if v > top_c else v
-                t[j] = tj - ((tj - self.t_min) >> g)
-                if n_act >= 2:
-                    prj = int(pr[j])
-                    pr[j] = prj - ((prj - self.pr_min) >> e)
+                    c[i, j] = centre_update(int(c[i, j]), s[i], tj, self.alpha_shift, cw)
+                t[j] = decay(tj, self.t_min, g)
+                if updated >= 2:
+                    pr[j] = decay(int(pr[j]), self.pr_min, e)
             # Eq. (3), once per decode in which step 4 ran.
-            self.t_ini = self.t_ini - ((self.t_ini - self.t_min) >> g)
+            self.t_ini = decay(self.t_ini, self.t_min, g)
             result_active = tuple(act) if pruned is None else \
                 tuple(j for j in act if j != pruned)
-            updated = n_act
         self.decodes = (self.decodes + 1) & 0xFFFFFFFF
         self.last = DecodeResult(result_active, created, pruned, full, used,
                                  decode_cycles(p, updated, top))
