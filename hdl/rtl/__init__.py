@@ -7,7 +7,9 @@
 ``threshold_update.py``   critical value / pruning-rate update unit, eqs. (2), (3), step 5
 ``pruning.py``            pruning-mechanism unit with its LFSR, step 5
 ``memory.py``             memory unit: the neuron table in L block-RAM banks
-``neuron_unit.py``        neuron unit: counter, lanes, trackers, update pass
+``scan.py``               the neuron unit's SCAN: match tests, trackers, active lists
+``update_walk.py``        the neuron unit's UPDATE: the walk, the read, the write-back
+``neuron_unit.py``        neuron unit: its stages wired, DECIDE, the memory ports
 ``control.py``            control unit: the decode FSM
 ``bus.py``                AXI4-Lite slave and the internal register bus
 ``decoder_state.py``      ``DecoderState``: a decoder's registers, memory, LFSR, results

@@ -20,7 +20,8 @@ from amaranth.lib.wiring import In, Out
 
 from ..contract.params import PR_BITS, READ_LATENCY, DecoderParams
 
-__all__ = ["NeuronLayout", "NeuronMemory", "BLOCK_RAM_FROM"]
+__all__ = ["NeuronLayout", "NeuronMemory", "BLOCK_RAM_FROM", "check_params",
+           "neuron_index", "neuron_place"]
 
 #: Tables of at least this many neurons are marked for block RAM (``ram_style``).
 BLOCK_RAM_FROM = 128
@@ -36,6 +37,27 @@ class NeuronLayout(data.StructLayout):
             "pr": unsigned(PR_BITS),
             "valid": unsigned(1),
         })
+
+
+def check_params(params):
+    """``params``, a DecoderParams (TypeError otherwise): a decoder block's shape."""
+    if not isinstance(params, DecoderParams):
+        raise TypeError(f"params must be a DecoderParams, not {params!r}")
+    return params
+
+
+def neuron_index(params, addr, lane):
+    """Neuron j = addr * L + lane of a bank address and a lane (a value of at least
+    ``params.lane_bits`` bits), ``params.index_bits`` wide."""
+    ib, lb = params.index_bits, params.lane_bits
+    return addr[:ib] if lb == 0 else Cat(lane[:lb], addr)[:ib]
+
+
+def neuron_place(params, j):
+    """(address, lane) of neuron j: j div L and j mod L (the lane a 1-bit zero when
+    L = 1)."""
+    lb = params.lane_bits
+    return j >> lb, (j[:lb] if lb else C(0, 1))
 
 
 class NeuronMemory(wiring.Component):
@@ -76,8 +98,7 @@ class NeuronMemory(wiring.Component):
     """
 
     def __init__(self, params, *, read_gate=False, collision_probe=None):
-        if not isinstance(params, DecoderParams):
-            raise TypeError(f"params must be a DecoderParams, not {params!r}")
+        check_params(params)
         if not isinstance(read_gate, bool):
             raise TypeError(f"read_gate must be True or False, not {read_gate!r}")
         if collision_probe is not None and not (isinstance(collision_probe, Signal)

@@ -23,7 +23,7 @@ from pathlib import Path
 import pytest
 
 from hdl.rtl import (bus, centre_update, control, decoder_state, distance, neuron_unit,
-                     normaliser, pruning, threshold_update)
+                     normaliser, pruning, scan, threshold_update, update_walk)
 from hdl.contract.errors import MbaError
 from hdl.contract.model import ArmDecoderModel, SLVERR
 from hdl.contract.params import DecoderParams, LearningParams
@@ -52,18 +52,18 @@ MUTANTS = {
         "self.d.eq(terms[0])", "rtl"),
     "distance_sign_from_wrong_bit": ("distance", distance,
         "sign = diff[cw]", "sign = diff[cw - 1]", "rtl"),
-    "match_ignores_valid": ("neuron unit (match test)", neuron_unit,
-        "s2_act[l].eq(word.valid & (dist.d < word.t))",
-        "s2_act[l].eq(dist.d < word.t)", "rtl"),
-    "match_less_or_equal": ("neuron unit (match test)", neuron_unit,
-        "s2_act[l].eq(word.valid & (dist.d < word.t))",
-        "s2_act[l].eq(word.valid & (dist.d <= word.t))", "rtl"),
+    "match_ignores_valid": ("neuron unit (match test)", scan,
+        "self.active.eq(word.valid & (dist.d < word.t))",
+        "self.active.eq(dist.d < word.t)", "rtl"),
+    "match_less_or_equal": ("neuron unit (match test)", scan,
+        "self.active.eq(word.valid & (dist.d < word.t))",
+        "self.active.eq(word.valid & (dist.d <= word.t))", "rtl"),
     "centre_moves_away": ("centre update", centre_update,
         "m.d.comb += v.eq(c + step)", "m.d.comb += v.eq(c - step)", "rtl"),
     "centre_step_one_cycle_late": ("centre update (pipeline)", centre_update,
         'c = delay(m, self.c[i], self.latency, f"c{i}")',
         'c = delay(m, self.c[i], self.latency + 1, f"c{i}")', "rtl"),
-    "pruned_word_kept": ("neuron unit (pruned word zero)", neuron_unit,
+    "pruned_word_kept": ("neuron unit (pruned word zero)", update_walk,
         "m.d.sync += wr_word.eq(Mux(w_pruned, 0, new))", "m.d.sync += wr_word.eq(new)",
         "rtl"),
     "pr_never_holds": ("threshold update", threshold_update,
@@ -77,10 +77,10 @@ MUTANTS = {
     "lfsr_wrong_feedback": ("pruning (LFSR)", pruning,
         "nxt.eq((state >> 1) ^ Mux(state[0], LFSR_TAPS, 0))",
         "nxt.eq((state >> 1) ^ Mux(state[0], LFSR_TAPS ^ 0x0100, 0))", "cocotb"),
-    "victim_largest_pr": ("neuron unit (pruning victim)", neuron_unit,
+    "victim_largest_pr": ("neuron unit (pruning victim)", scan,
         "with m.If(any_act & (~cand_found | (cand_key < cand_pr))):",
         "with m.If(any_act & (~cand_found | (cand_key > cand_pr))):", "rtl"),
-    "nearest_is_farthest": ("neuron unit (nearest neuron)", neuron_unit,
+    "nearest_is_farthest": ("neuron unit (nearest neuron)", scan,
         "with m.If(any_vld & (~near_found | (near_key < near_d))):",
         "with m.If(any_vld & (~near_found | (near_key > near_d))):", "rtl"),
     "create_writes_every_bank": ("memory write-back", neuron_unit,
