@@ -11,6 +11,10 @@ applied while the design is elaborated. Killers:
 ``decoder-formal``  the decoder's properties (``DecoderProperties``: the exact cycle
             count, RESULT.COUNT, H, the active list), bounded model check with boolector
 ``cocotb``  the directed cases and a random stream on the Verilog under Icarus
+``block``   the block tests of the mutant's module (``tests/hdl/test_blocks.py``): the
+            block alone against the golden model's function for it
+
+A mutant may name several killers (a tuple): each must kill it.
 
 ``docs/verification.md`` lists the catalogue with its killers.
 """
@@ -22,8 +26,8 @@ from pathlib import Path
 
 import pytest
 
-from hdl.rtl import (bus, centre_update, control, decoder_state, distance, neuron_unit,
-                     normaliser, pruning, scan, threshold_update, update_walk)
+from hdl.rtl import (bus, centre_update, control, decoder_state, distance, memory,
+                     neuron_unit, normaliser, pruning, scan, threshold_update, update_walk)
 from hdl.contract.errors import MbaError
 from hdl.contract.model import ArmDecoderModel, SLVERR
 from hdl.contract.params import DecoderParams, LearningParams
@@ -34,71 +38,80 @@ from firmware.driver import ArmDecoderDriver
 from sim.cosim.decoder_cases import DIRECTED, random_stream
 from sim.cosim.lockstep import Lockstep
 
+import test_blocks as blocks
+
 PARAMS = DecoderParams(neurons=16, dims=2, lanes=2)
 #: The formal harnesses' small decoder (``tests/hdl/test_formal.py``).
 FORMAL_PARAMS = DecoderParams(neurons=4, dims=1, width=4, lanes=1, centre_frac=0)
 COCOTB = Path(__file__).resolve().parents[2] / "cocotb_tests"
 
-#: name -> (block, module, old text, new text, killer)
+#: name -> (block, module, old text, new text, killer or killers)
 MUTANTS = {
     "normaliser_adds_offset": ("normaliser", normaliser,
         "self.mul_a[i].eq(self.raw[i] - self.offset[i])",
-        "self.mul_a[i].eq(self.raw[i] + self.offset[i])", "rtl"),
+        "self.mul_a[i].eq(self.raw[i] + self.offset[i])", ("rtl", "block")),
     "normaliser_negative_saturates_high": ("normaliser", normaliser,
         "Mux(neg, 0, Mux(over, top, v[:self.width]))",
-        "Mux(neg, top, Mux(over, top, v[:self.width]))", "rtl"),
+        "Mux(neg, top, Mux(over, top, v[:self.width]))", ("rtl", "block")),
     "distance_drops_sign_count": ("distance", distance,
         "self.d.eq(terms[0] + sum(signs[1:], signs[0].as_unsigned()))",
-        "self.d.eq(terms[0])", "rtl"),
+        "self.d.eq(terms[0])", ("rtl", "block")),
     "distance_sign_from_wrong_bit": ("distance", distance,
-        "sign = diff[cw]", "sign = diff[cw - 1]", "rtl"),
+        "sign = diff[cw]", "sign = diff[cw - 1]", ("rtl", "block")),
     "match_ignores_valid": ("neuron unit (match test)", scan,
         "self.active.eq(word.valid & (dist.d < word.t))",
-        "self.active.eq(dist.d < word.t)", "rtl"),
+        "self.active.eq(dist.d < word.t)", ("rtl", "block")),
     "match_less_or_equal": ("neuron unit (match test)", scan,
         "self.active.eq(word.valid & (dist.d < word.t))",
-        "self.active.eq(word.valid & (dist.d <= word.t))", "rtl"),
+        "self.active.eq(word.valid & (dist.d <= word.t))", ("rtl", "block")),
     "centre_moves_away": ("centre update", centre_update,
-        "m.d.comb += v.eq(c + step)", "m.d.comb += v.eq(c - step)", "rtl"),
+        "m.d.comb += v.eq(c + step)", "m.d.comb += v.eq(c - step)", ("rtl", "block")),
     "centre_step_one_cycle_late": ("centre update (pipeline)", centre_update,
         'c = delay(m, self.c[i], self.latency, f"c{i}")',
-        'c = delay(m, self.c[i], self.latency + 1, f"c{i}")', "rtl"),
+        'c = delay(m, self.c[i], self.latency + 1, f"c{i}")', ("rtl", "block")),
     "pruned_word_kept": ("neuron unit (pruned word zero)", update_walk,
         "m.d.sync += wr_word.eq(Mux(w_pruned, 0, new))", "m.d.sync += wr_word.eq(new)",
-        "rtl"),
+        ("rtl", "block")),
     "pr_never_holds": ("threshold update", threshold_update,
         "pr_floor.eq(Mux(self.pr_hold, self.pr, self.pr_min))", "pr_floor.eq(self.pr_min)",
-        "rtl"),
+        ("rtl", "block")),
     "decay_floor_off_by_one": ("threshold update (decay)", threshold_update,
-        "diff.eq(x - floor_value),", "diff.eq(x - floor_value - 1),", "cocotb"),
+        "diff.eq(x - floor_value),", "diff.eq(x - floor_value - 1),", ("cocotb", "block")),
     "prune_compare_inverted": ("pruning", pruning,
         "self.prune.eq(nxt > self.candidate_pr)", "self.prune.eq(nxt < self.candidate_pr)",
-        "rtl"),
+        ("rtl", "block")),
     "lfsr_wrong_feedback": ("pruning (LFSR)", pruning,
         "nxt.eq((state >> 1) ^ Mux(state[0], LFSR_TAPS, 0))",
-        "nxt.eq((state >> 1) ^ Mux(state[0], LFSR_TAPS ^ 0x0100, 0))", "cocotb"),
+        "nxt.eq((state >> 1) ^ Mux(state[0], LFSR_TAPS ^ 0x0100, 0))", ("cocotb", "block")),
     "victim_largest_pr": ("neuron unit (pruning victim)", scan,
         "with m.If(any_act & (~cand_found | (cand_key < cand_pr))):",
-        "with m.If(any_act & (~cand_found | (cand_key > cand_pr))):", "rtl"),
+        "with m.If(any_act & (~cand_found | (cand_key > cand_pr))):", ("rtl", "block")),
     "nearest_is_farthest": ("neuron unit (nearest neuron)", scan,
         "with m.If(any_vld & (~near_found | (near_key < near_d))):",
-        "with m.If(any_vld & (~near_found | (near_key > near_d))):", "rtl"),
+        "with m.If(any_vld & (~near_found | (near_key > near_d))):", ("rtl", "block")),
     "create_writes_every_bank": ("memory write-back", neuron_unit,
         "self.wr_en[l].eq(create & (free_lane_bits == l))",
-        "self.wr_en[l].eq(create)", "rtl"),
+        "self.wr_en[l].eq(create)", ("rtl", "block")),
     "create_keeps_high_water_mark": ("high-water mark", neuron_unit,
-        "self.rows_new.eq(rows + 1)", "self.rows_new.eq(rows)", "rtl"),
+        "self.rows_new.eq(rows + 1)", "self.rows_new.eq(rows)", ("rtl", "block")),
+    "table_read_a_cycle_early": ("memory unit (read latency)", memory,
+        "m.d.sync += out.eq(q)", "m.d.comb += out.eq(q)", "block"),
+    "walk_takes_an_item_twice": ("neuron unit (active lists)", scan,
+        "m.d.sync += lpos[l].eq(lpos[l] + 1)", "m.d.sync += lpos[l].eq(lpos[l])", "block"),
+    "update_word_valid_a_cycle_early": ("neuron unit (update read)", update_walk,
+        'x_valid = delay(m, rd_valid, READ_LATENCY, "read_valid")',
+        'x_valid = delay(m, rd_valid, READ_LATENCY - 1, "read_valid")', "block"),
     "bus_store_misses_high_water_mark": ("high-water mark", decoder_state,
         "with m.Elif(commit & shadow.valid & (table_row >= rows)):",
         "with m.Elif(commit & shadow.valid & (table_row > rows)):", "rtl"),
     "clear_stops_a_row_early": ("control FSM", control,
-        "clear_last.eq(k == D - 1)", "clear_last.eq(k == D - 2)", "rtl"),
+        "clear_last.eq(k == D - 1)", "clear_last.eq(k == D - 2)", ("rtl", "block")),
     "update_walk_one_cycle_long": ("control FSM", control,
         "last.eq(self.updates + (UPDATE_LATENCY - 2))",
-        "last.eq(self.updates + (UPDATE_LATENCY - 1))", "rtl"),
+        "last.eq(self.updates + (UPDATE_LATENCY - 1))", ("rtl", "block")),
     "cycle_count_from_zero": ("control FSM", control,
         "m.d.sync += [phase.eq(Phase.NORM), k.eq(0), count.eq(1)]",
-        "m.d.sync += [phase.eq(Phase.NORM), k.eq(0), count.eq(0)]", "rtl"),
+        "m.d.sync += [phase.eq(Phase.NORM), k.eq(0), count.eq(0)]", ("rtl", "block")),
     "writes_while_busy_accepted": ("register file (bus response)", decoder_state,
         "may_write.eq(bus.write & ~self.busy & (bus.wstrb == 0b1111))",
         "may_write.eq(bus.write & (bus.wstrb == 0b1111))", "busy"),
@@ -126,7 +139,7 @@ MUTANTS = {
         "act_hi = Mux((kword << 1) + 1 <= count, act_hi, INDEX_NONE)", "decoder-formal"),
     "update_walk_one_cycle_short": ("control FSM", control,
         "last.eq(self.updates + (UPDATE_LATENCY - 2))",
-        "last.eq(self.updates + (UPDATE_LATENCY - 3))", "decoder-formal"),
+        "last.eq(self.updates + (UPDATE_LATENCY - 3))", ("decoder-formal", "block")),
     "axi_response_always_okay": ("AXI4-Lite slave (response code)", bus,
         "m.d.sync += [resp.eq(Mux(reg.err, SLVERR, OKAY)), rdata.eq(reg.rdata)]",
         "m.d.sync += [resp.eq(OKAY), rdata.eq(reg.rdata)]", "formal"),
@@ -238,21 +251,58 @@ def kill_cocotb(monkeypatch, module, old, new, tmp_path):
     return None
 
 
+#: The block tests of each module (``tests/hdl/test_blocks.py``), for the killer ``block``:
+#: (test, its arguments), the first shape's tests first.
+SHAPES = list(blocks.SHAPES.values())
+BLOCK_TESTS = {
+    normaliser: [(blocks.test_normaliser, (8,))],
+    distance: [(blocks.test_manhattan_distance, (3, 10))],
+    centre_update: [(blocks.test_centre_update, (p, 1)) for p in SHAPES],
+    threshold_update: [(blocks.test_threshold_update, (17,))],
+    pruning: [(blocks.test_pruning_unit, ())],
+    memory: [(blocks.test_memory_unit, (p, False)) for p in SHAPES],
+    control: [(blocks.test_control_unit, (p,)) for p in SHAPES],
+    scan: [(test, args) for p in SHAPES for test, args in (
+        (blocks.test_match_test, (p,)), (blocks.test_scan_trackers, (p, 0)),
+        (blocks.test_active_lists_and_update_walk, (p, 0)))],
+    update_walk: [(test, args) for p in SHAPES for test, args in (
+        (blocks.test_active_lists_and_update_walk, (p, 0)), (blocks.test_update_read, (p,)),
+        (blocks.test_write_back, (p,)))],
+    neuron_unit: [(test, (p,)) for p in SHAPES
+                  for test in (blocks.test_decision, blocks.test_memory_ports)],
+}
+
+
+def kill_block(monkeypatch, module, old, new):
+    for test, args in BLOCK_TESTS[module]:
+        with mutated(monkeypatch, module, old, new):
+            try:
+                test(*args)
+            except AssertionError as exc:
+                return f"{test.__name__}: {_first_line(exc)}"
+    return None
+
+
 @pytest.mark.parametrize("name", list(MUTANTS))
 def test_mutant_is_killed(name, monkeypatch, tmp_path):
-    block, module, old, new, killer = MUTANTS[name]
-    if killer == "rtl":
-        verdict = kill_rtl(monkeypatch, module, old, new)
-    elif killer == "busy":
-        verdict = kill_busy(monkeypatch, module, old, new)
-    elif killer == "formal":
-        verdict = kill_formal(monkeypatch, module, old, new, tmp_path)
-    elif killer == "decoder-formal":
-        verdict = kill_decoder_formal(monkeypatch, module, old, new, tmp_path)
-    else:
-        verdict = kill_cocotb(monkeypatch, module, old, new, tmp_path)
-    assert verdict, f"mutant {name} of the {block} survived its killer ({killer})"
-    print(f"{name}: killed by {verdict}")
+    block, module, old, new, killers = MUTANTS[name]
+    verdicts = []
+    for killer in (killers,) if isinstance(killers, str) else killers:
+        if killer == "rtl":
+            verdict = kill_rtl(monkeypatch, module, old, new)
+        elif killer == "busy":
+            verdict = kill_busy(monkeypatch, module, old, new)
+        elif killer == "formal":
+            verdict = kill_formal(monkeypatch, module, old, new, tmp_path)
+        elif killer == "decoder-formal":
+            verdict = kill_decoder_formal(monkeypatch, module, old, new, tmp_path)
+        elif killer == "block":
+            verdict = kill_block(monkeypatch, module, old, new)
+        else:
+            verdict = kill_cocotb(monkeypatch, module, old, new, tmp_path)
+        assert verdict, f"mutant {name} of the {block} survived its killer ({killer})"
+        verdicts.append(f"{killer}: {verdict}")
+    print(f"{name}: killed by {'; '.join(verdicts)}")
 
 
 def test_the_unmutated_rtl_passes_the_killers(monkeypatch, tmp_path):
@@ -263,6 +313,8 @@ def test_the_unmutated_rtl_passes_the_killers(monkeypatch, tmp_path):
     assert kill_busy(monkeypatch, decoder_state, same, same) is None
     same = "read_first = Signal()"
     assert kill_formal(monkeypatch, bus, same, same, tmp_path) is None
+    for module in BLOCK_TESTS:
+        assert kill_block(monkeypatch, module, "__all__ = [", "__all__ = [") is None
 
 
 def test_catalogue_covers_every_block():
