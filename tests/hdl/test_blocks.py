@@ -10,7 +10,7 @@ name the block that breaks. ``test_mutants.py`` runs some of them on its mutants
 import random
 
 import pytest
-from amaranth import Elaboratable, Module
+from amaranth import Elaboratable, Module, Shape
 from amaranth.sim import Simulator
 import hypothesis
 from hypothesis import given, settings, strategies as st
@@ -94,9 +94,12 @@ def neurons(p, rng, valid_share=0.7):
 
 
 def test_memory_word_is_the_contracts_layout(shape):
+    """The RTL's word (``NeuronLayout``) is the one the tests pack (``word_layout``)."""
     p = shape
     lay, fields = p.word_layout(), dict(NeuronLayout(p))
-    assert [(fields["c"].offset + i * p.cw, p.cw) for i in range(p.dims)] == lay["c"]
+    c = fields["c"].shape
+    w = Shape.cast(c.elem_shape).width
+    assert [(fields["c"].offset + i * w, w) for i in range(c.length)] == lay["c"]
     for name in ("t", "pr", "valid"):
         assert (fields[name].offset, fields[name].width) == lay[name]
     assert NeuronLayout(p).size == p.word_bits
