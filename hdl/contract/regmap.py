@@ -25,7 +25,8 @@ from dataclasses import dataclass, field, replace
 
 from .params import NORM_FRAC, PR_BITS, RAW_BITS, SCALE_BITS, SHIFT_BITS, DecoderParams
 
-__all__ = ["ACTIONS", "Field", "Register", "RegisterMap", "register_map", "WINDOW_BYTES", "GLOBAL_BASE",
+__all__ = ["ACTIONS", "Field", "Register", "RegisterMap", "register_map", "WINDOW_BYTES",
+           "GLOBAL_BASE",
            "ID_VALUE", "COPRO_ID", "GLOBAL_REGISTERS", "GLOBAL_ADDR", "DecodeResult"]
 
 #: Bytes of one decoder's register window.
@@ -222,7 +223,8 @@ class RegisterMap:
             if fdocs:
                 doc = f"{doc} {fdocs}"
             if base:
-                step = regs[1].offset - r.offset if len(regs) > 1 else (8 if base.startswith("NORM") else 4)
+                default_step = 8 if base.startswith("NORM") else 4
+                step = regs[1].offset - r.offset if len(regs) > 1 else default_step
                 name = f"{base}{{k}}"
                 offset = f"0x{r.offset:03X} + {step}k"
                 doc = f"{doc} (k = 0..{len(regs) - 1})"
@@ -268,7 +270,8 @@ def register_map(params=None):
            F("DONE", 1, 1, "The last decode finished; cleared when the next starts."),
            F("CREATED", 2, 1, "The last decode created a neuron (step 3)."),
            F("PRUNED", 3, 1, "The last decode pruned a neuron (step 5)."),
-           F("FULL", 4, 1, "No neuron covered S and the memory was full: the nearest neuron took S."),
+           F("FULL", 4, 1, "No neuron covered S and the memory was full: the nearest neuron "
+                           "took S."),
            F("USED", 16, 16, "Neurons in use when the last decode scanned the memory."))),
         R("RESULT", 0x014, "ro", "Size of the active set U of the last decode.",
           (F("COUNT", 0, 16, "Active neurons (after pruning); their indices are in ACTIVE."),)),
@@ -277,7 +280,8 @@ def register_map(params=None):
            F("PRUNED", 16, 16, "Index of the pruned neuron."))),
         R("CYCLES", 0x01C, "ro", "Clock cycles the last decode took, START to DONE.",
           (F("CYCLES", 0, 32, ""),)),
-        R("LFSR", 0x020, "rw", "State of the 16-bit LFSR that stands for rnd(); a write of 0 stores 1.",
+        R("LFSR", 0x020, "rw",
+          "State of the 16-bit LFSR that stands for rnd(); a write of 0 stores 1.",
           (F("STATE", 0, 16, "", action="port"),)),
         R("T_INI", 0x024, "rw", "T_ini, the threshold of a new neuron; eq. (3) decays it.",
           (F("VALUE", 0, tw, "", volatile=True),)),
@@ -287,15 +291,18 @@ def register_map(params=None):
           (F("ALPHA_SHIFT", 0, SHIFT_BITS, "alpha, eq. (1)."),
            F("GAMMA_SHIFT", 8, SHIFT_BITS, "gamma, eqs. (2), (3)."),
            F("ETA_SHIFT", 16, SHIFT_BITS, "eta, step 5."))),
-        R("PRUNE_AT", 0x034, "rw", "Pruning runs only while at least this many neurons are in use (0: always).",
+        R("PRUNE_AT", 0x034, "rw",
+          "Pruning runs only while at least this many neurons are in use (0: always).",
           (F("VALUE", 0, 16, ""),)),
         R("DECODES", 0x038, "ro", "Decodes since reset (wraps).", (F("VALUE", 0, 32, ""),)),
-        R("TABLE_INDEX", 0x040, "rw", "Neuron that the TABLE_* registers show; a write (< N) loads them from memory.",
+        R("TABLE_INDEX", 0x040, "rw",
+          "Neuron that the TABLE_* registers show; a write (< N) loads them from memory.",
           (F("INDEX", 0, 16, "", limit=p.neurons, volatile=True, loads=True),)),
         R("TABLE_CTRL", 0x044, "rw", "Table access. Reads as 0.",
           (F("COMMIT", 0, 1, "Write 1: store TABLE_* into the neuron at TABLE_INDEX.",
              action="strobe"),
-           F("NEXT", 1, 1, "Write 1: then step TABLE_INDEX by one (wrapping) and load TABLE_* from it.",
+           F("NEXT", 1, 1,
+             "Write 1: then step TABLE_INDEX by one (wrapping) and load TABLE_* from it.",
              action="strobe", loads=True))),
         R("TABLE_VALID", 0x048, "rw", "Neuron in use.", (F("VALID", 0, 1, "", action="port"),)),
         R("TABLE_T", 0x04C, "rw", "Threshold T_j.", (F("VALUE", 0, tw, "", action="port"),)),
@@ -312,7 +319,8 @@ def register_map(params=None):
         regs.append(R(f"INPUT{k}", OFF_INPUT + 4 * k, "rw", "Raw inputs, two per word.", tuple(fs),
                       kind="INPUT", index=k))
     for i in range(p.dims):
-        regs.append(R(f"NORM_OFFSET{i}", OFF_NORM + 8 * i, "rw", "Normaliser offset of input k (signed).",
+        regs.append(R(f"NORM_OFFSET{i}", OFF_NORM + 8 * i, "rw",
+                      "Normaliser offset of input k (signed).",
                       (F("VALUE", 0, RAW_BITS, "", signed=True),), kind="NORM_OFFSET", index=i))
         regs.append(R(f"NORM_SCALE{i}", OFF_NORM + 8 * i + 4, "rw",
                       "Normaliser gain of input k, 12 fraction bits (unsigned).",

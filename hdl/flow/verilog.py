@@ -79,7 +79,7 @@ def procedural_part_assignments(text):
             continue
         blocks = collections.defaultdict(list)
 
-        def take(m):
+        def take(m, whole=whole, blocks=blocks):
             if m.group(1) not in whole:
                 return m.group(0)
             blocks[m.group(1)].append("    " + m.group(0)[len("  assign "):])
@@ -89,7 +89,8 @@ def procedural_part_assignments(text):
             # An escaped identifier (\\new) ends at white space: keep one after it.
             sp = " " if name.startswith("\\") else ""
             chunk = re.sub(rf"(?m)^  wire ((?:\[\d+:0\] )?){re.escape(name)} ?;$",
-                           lambda m: f"  reg {m.group(1)}{name}{sp};", chunk, count=1)
+                           lambda m, name=name, sp=sp: f"  reg {m.group(1)}{name}{sp};",
+                           chunk, count=1)
         end = chunk.rindex("endmodule")
         chunk = (chunk[:end] + "".join("  always @* begin\n" + "".join(lines) + "  end\n"
                                        for lines in blocks.values()) + chunk[end:])
@@ -119,7 +120,8 @@ def merge_clocked_assignments(text, *, gated=False):
     out = []
     for chunk in re.split(r"(?m)^(?=module )", text):
         ffs = {}
-        def take(m):
+
+        def take(m, ffs=ffs):
             ffs.setdefault(m.group(1), []).append(m.group(2))
             return ""
         body = _FF.sub(take, chunk)

@@ -203,7 +203,7 @@ class BusyWriteProperties(wiring.Component):
         rst = ResetSignal()
         m.d.comb += Assume(rst == Initial())
         # One free engine for both; what each state drives towards it must agree.
-        for (path, member, va), (_, _, vb) in zip(a.engine.signature.flatten(a.engine),
+        for (_, member, va), (_, _, vb) in zip(a.engine.signature.flatten(a.engine),
                                                   b.engine.signature.flatten(b.engine)):
             if member.flow == wiring.In:
                 x = AnySeq(Shape.cast(va.shape()))

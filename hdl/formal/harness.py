@@ -7,7 +7,8 @@ from amaranth.hdl._ast import AnySeq
 
 from ..rtl.decoder import ADDR_WIDTH, DecoderCore
 
-__all__ = ["held_until_ready", "ever", "collided_in_decode", "busy_after_clear", "free_requester", "free_decoder"]
+__all__ = ["held_until_ready", "ever", "collided_in_decode", "busy_after_clear", "free_requester",
+           "free_decoder"]
 
 
 def held_until_ready(m, valid, ready, payload, name):

@@ -4,7 +4,7 @@ appends and the bus reads from the ACTIVE registers (two indices a word)."""
 from amaranth import *
 from amaranth.lib import wiring
 from amaranth.lib.memory import Memory
-from amaranth.lib.wiring import In, Out
+from amaranth.lib.wiring import In
 
 from ..contract.params import INDEX_NONE, DecoderParams
 from ..contract.regmap import register_map

@@ -103,7 +103,8 @@ class Coprocessor(wiring.Component):
         if learning is None or isinstance(learning, LearningParams):
             learning = (learning or LearningParams(),) * len(decoders)
         learning = tuple(learning)
-        if len(learning) != len(decoders) or not all(isinstance(x, LearningParams) for x in learning):
+        if (len(learning) != len(decoders)
+                or not all(isinstance(x, LearningParams) for x in learning)):
             raise TypeError("learning must be a LearningParams or one per decoder")
         self.decoders = decoders
         self.learning = learning

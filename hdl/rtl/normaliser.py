@@ -4,8 +4,8 @@ S_i = clamp(floor((x_i - offset_i) * scale_i / 2**12), 0, 2**W - 1)
 
 The product is not formed here: the normaliser runs in NORM, while the
 centre-update unit's multipliers are idle, so it hands its operands to those
-multipliers and takes the products back ``MUL_LATENCY`` cycles later (``docs/arm-decoder.md``, "Shared
-multipliers"). That keeps a decoder at n MULT18X18 blocks.
+multipliers and takes the products back ``MUL_LATENCY`` cycles later
+(``docs/arm-decoder.md``, "Shared multipliers"). That keeps a decoder at n MULT18X18 blocks.
 """
 
 from amaranth import *

@@ -73,12 +73,21 @@ def ref(regmap, requests, init=INIT):
 def _ref_read(r, stored, hw):
     word = 0
     for f in r.fields:
-        value = {"stored": lambda: stored[r.name, f.name], "const": lambda: f.value,
-                 "strobe": lambda: 0,
-                 "status": lambda: hw[(r.kind if r.window else r.name), f.name],
-                 "port": lambda: hw[r.name, f.name]}[f.action]()
-        word = f.put(word, value)
+        word = f.put(word, _ref_field(r, f, stored, hw))
     return word
+
+
+def _ref_field(r, f, stored, hw):
+    """What a read of field ``f`` of ``r`` returns, by the field's action."""
+    if f.action == "stored":
+        return stored[r.name, f.name]
+    if f.action == "const":
+        return f.value
+    if f.action == "strobe":
+        return 0
+    if f.action == "status":
+        return hw[(r.kind if r.window else r.name), f.name]
+    return hw[r.name, f.name]
 
 
 def _ref_write(r, data, stored):
