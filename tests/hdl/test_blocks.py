@@ -301,7 +301,7 @@ def memory_rtl(p, ops, read_gate):
     dut = NeuronMemory(p, read_gate=read_gate)
 
     def put(ctx, cycle):
-        for b, (ra, wa, rb, wb, gate) in enumerate(cycle):
+        for b, (ra, wa, rb, wb, _gate) in enumerate(cycle):
             ctx.set(dut.rd_addr[b], ra)
             ctx.set(dut.a_wr_en[b], wa is not None)
             ctx.set(dut.a_wr_data[b].as_value(), wa or 0)
@@ -322,7 +322,7 @@ def memory_ref(p, ops, read_gate):
     banks = [[0] * p.depth for _ in range(p.lanes)]
     out = [[(0, 0)] * p.lanes for _ in ops]
     for k, cycle in enumerate(ops):
-        for b, (ra, wa, rb, wb, g) in enumerate(cycle):
+        for b, (ra, wa, rb, wb, _g) in enumerate(cycle):
             written = {a for a, w in ((ra, wa), (rb, wb)) if w is not None}
             gate = cycle[0][4] if read_gate else True
             a_data = (banks[b][ra] if ra not in written else None) if gate else 0
@@ -331,7 +331,7 @@ def memory_ref(p, ops, read_gate):
                 out[k + READ_LATENCY][b] = (a_data, out[k + READ_LATENCY][b][1])
             if k + 1 < len(ops):
                 out[k + 1][b] = (out[k + 1][b][0], b_data)
-        for b, (ra, wa, rb, wb, g) in enumerate(cycle):
+        for b, (ra, wa, rb, wb, _g) in enumerate(cycle):
             for a, w in ((ra, wa), (rb, wb)):
                 if w is not None:
                     banks[b][a] = w
@@ -359,7 +359,7 @@ def control_rtl(p, decodes):
     phases, cycles = [], []
 
     async def bench(ctx):
-        async def until_idle():
+        async def until_idle(u):
             while ctx.get(dut.phase) != Phase.IDLE:
                 phases.append(Phase(ctx.get(dut.phase)).name)
                 if ctx.get(dut.phase) == Phase.DECIDE:
@@ -368,18 +368,17 @@ def control_rtl(p, decodes):
                 if ctx.get(dut.finish):
                     cycles.append(ctx.get(dut.cycles))
                 await ctx.tick()
-        u = 0
-        await until_idle()
+        await until_idle(0)
         for rows, u in decodes:
             ctx.set(dut.rows, rows)
             ctx.set(dut.start, 1)
             await ctx.tick()
             ctx.set(dut.start, 0)
-            await until_idle()
+            await until_idle(u)
         ctx.set(dut.clear, 1)
         await ctx.tick()
         ctx.set(dut.clear, 0)
-        await until_idle()
+        await until_idle(0)
     run(dut, bench)
     return phases, cycles
 
@@ -455,7 +454,7 @@ def trackers_rtl(p, rows, words, prune_at):
         await ctx.tick()
         ctx.set(dut.start, 0)
         for r in range(rows):
-            for gap in range(r % 3 == 1):     # a cycle with no word tracked
+            for _gap in range(r % 3 == 1):     # a cycle with no word tracked
                 await ctx.tick()
             ctx.set(dut.track, 1)
             ctx.set(dut.addr, r)
@@ -607,7 +606,7 @@ def test_decision(shape):
     rtl = []
 
     async def bench(ctx):
-        for counts, free, hole, crowded, prune, rows, high in cases:
+        for counts, free, hole, crowded, prune, rows, _high in cases:
             for l, c in enumerate(counts):
                 ctx.set(dut.count[l], c)
             for name, v in (("cand_found", sum(counts) > 0), ("free_found", free),
@@ -698,7 +697,7 @@ def test_write_back(shape):
     async def bench(ctx):
         ctx.set(dut.update, 1)
         for k in range(len(items) + UPDATE_LATENCY):
-            def item(name):
+            def item(name, k=k):
                 t = k - offsets[name]
                 none = (False, 0, False, (0,) * p.dims, 0, 0)
                 return items[t] if 0 <= t < len(items) else none
