@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from importlib.metadata import version
 from pathlib import Path
 
 from hdl.flow import cli as hdl_cli
@@ -42,6 +43,8 @@ def build_parser():
     parser = argparse.ArgumentParser(
         prog="mba",
         description="Modular Behavioral Agent: ARM decoder RTL, firmware, robot world.")
+    parser.add_argument("--version", action="version", version=f"mba {version('mba')}",
+                        help="print the installed version (mba X.Y.Z) and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     cosim_cli.register(sub)
     hdl_cli.register(sub)
