@@ -7,7 +7,7 @@ OUT    ?= runs/default
 # Simulators for the cocotb suites: icarus, verilator or all.
 SIM    ?= all
 
-.PHONY: install run test test-fast bench clean
+.PHONY: install run test test-fast bench docs clean
 
 install: $(STAMP) iverilog
 
@@ -39,10 +39,15 @@ test: install
 	$(BIN)/lint-imports --no-logo --no-cache
 	SIM=$(SIM) $(BIN)/python -m pytest -q -n 2
 
+# The documentation site (mkdocs.yml) into site/, strictly: a broken link, anchor or
+# API reference fails it. make test builds it too (tests/test_docs.py).
+docs: install
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet
+
 bench: install
 	$(BIN)/python bench/bench_decoder.py
 	$(BIN)/python bench/bench_world.py
 	$(BIN)/python bench/bench_cosim.py --steps 300
 
 clean:
-	rm -rf runs sim_build build .pytest_cache .import_linter_cache
+	rm -rf runs sim_build build site .pytest_cache .import_linter_cache
