@@ -8,7 +8,7 @@ Barto, Sutton and Anderson (1983) over the ARM decoder's active set.
 f maps negative values to -1, positive ones to +1 and 0 to 0 (Sec. III-C); noise(t)
 is Gaussian with standard deviation ``sigma`` from a seeded generator. A new neuron
 has w = 0, so without noise y would be 0, the trace would stay 0 and nothing would be
-learned (LEARNING-NOTES pitfall 4): with exploration off the template still adds a
+learned (docs/firmware.md, learning pitfall 4): with exploration off the template still adds a
 tiny tie-breaking noise. The trace is credited the step after the action (pitfall 1):
 ``learn`` uses e_hat(t), which holds y(t-1) U(t-1), before ``update_trace`` adds
 y(t) U(t).

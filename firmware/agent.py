@@ -19,7 +19,7 @@ weight above 0 run (a module whose output does not reach the wheel neither decod
 nor learns in that step, and its trial restarts: a primitive's reward judges what its
 action did, which it cannot when another module steered). The root's output is the
 normalised wheel command y in [-1, 1]; the world applies phi += 5 y once (eq. 14;
-NOTES.md section 6).
+docs/paper.md R30).
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ written out; ``docs/firmware.md`` says how each value was chosen)::
 
     seed = 0                      # exploration noise; decoder LFSR seeds derive from it
 
-    [senses]                      # the modules' input and reward functions (NOTES 5-6)
+    [senses]                      # the modules' input and reward functions (docs/paper.md 7-8)
     rho1 = 100.0                  # cruise's dangerous distance, eq. (17), cm
     ...
 
@@ -41,7 +41,7 @@ __all__ = ["Senses", "Learner", "ModuleConfig", "AgentConfig", "load_config",
 
 @dataclass(frozen=True)
 class Senses:
-    """Constants of the modules' input and reward functions (NOTES.md sections 5-6).
+    """Constants of the modules' input and reward functions (docs/paper.md, sections 7-8).
 
     Attributes
     ----------
@@ -51,7 +51,7 @@ class Senses:
         Safety ensurance's dangerous distance of eq. (20), cm.
     clear_c, clear_bd : float
         "No obstacle in front" (Table I): URF C above ``clear_c`` and B, D above
-        ``clear_bd`` cm (the robot's values, Sec. IV-B; LEARNING-NOTES).
+        ``clear_bd`` cm (the robot's values, Sec. VI-B; docs/paper.md R27).
     vacancy_a, vacancy_b : float
         The weights a, b of LeftVacancy / RightVacancy (Sec. IV-C).
     theta_tolerance : float
@@ -61,7 +61,7 @@ class Senses:
     alpha_clip : float
         Goal seeking's input alpha is clipped to +- this many degrees.
     u_zero : float
-        u(0), the unit step at 0 in the reward rules (LEARNING-NOTES pitfall 5).
+        u(0), the unit step at 0 in the reward rules (docs/firmware.md, learning pitfall 5).
     bump_penalty : float
         The reward of a bump: every module in its trial learns the transition into a
         bump with ``r = -bump_penalty`` in place of its own rule's reward (0: the
@@ -101,7 +101,7 @@ class Learner:
         Standard deviation of the Gaussian exploration noise of eq. (10).
     tie_noise : float
         Standard deviation of the noise when exploration is off: only breaks
-        sign(0) ties of untrained neurons (LEARNING-NOTES pitfall 4).
+        sign(0) ties of untrained neurons (docs/firmware.md, learning pitfall 4).
     actor_limit : float
         Actor weights stay within +-this after eq. (11) (beyond the paper); 0: no limit.
     """

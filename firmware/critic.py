@@ -7,7 +7,7 @@ Anderson (1983) over the ARM decoder's active set.
     u_bar_i(t+1) = lambda u_bar_i(t) + (1 - lambda) U_i(t)            (9)
 
 U is the set of active neurons the decoder reports (U_i in {0, 1}). Timing (the
-reward of an action arrives one step later, LEARNING-NOTES pitfall 1): at step t the
+reward of an action arrives one step later, docs/firmware.md, learning pitfall 1): at step t the
 template first computes p(t) from the new active set, then ``r_hat`` with the reward
 of the previous action and the stored p(t-1), updates v through u_bar(t), which still
 holds U(t-1), and only then adds U(t) to the trace (eq. 9). The trace decays with

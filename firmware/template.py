@@ -19,7 +19,7 @@ declaration and nothing else::
 The agent (:mod:`firmware.agent`) assembles templates from a list of
 declarations and runs them top-down from a root module.
 
-Timing of one step t of a template (LEARNING-NOTES pitfall 1): decode S_t into the
+Timing of one step t of a template (docs/firmware.md, learning pitfall 1): decode S_t into the
 active set U_t (resetting the weights and traces of a created or pruned neuron);
 p(t) = sum v U_t; if a previous step of the same trial exists, the reward of the
 previous action y_{t-1} and r_hat = r + gamma_d p(t) - p(t-1) update v and w through
@@ -107,7 +107,7 @@ class Moment:
 
 
 def mix_pair(y):
-    """The mixer of eqs. (16) and (19), normalised (NOTES.md section 6).
+    """The mixer of eqs. (16) and (19), normalised (docs/paper.md R30).
 
     ``out = (y/2 + 0.5) * out_first + (0.5 - y/2) * out_second``: the weights of the
     two children for the composition's own output ``y``.
@@ -116,7 +116,7 @@ def mix_pair(y):
 
 
 def unit_step(x, u_zero=1.0):
-    """u(x): 0 below 0, 1 above, ``u_zero`` at 0 (LEARNING-NOTES pitfall 5)."""
+    """u(x): 0 below 0, 1 above, ``u_zero`` at 0 (docs/firmware.md, learning pitfall 5)."""
     return 1.0 if x > 0 else (0.0 if x < 0 else u_zero)
 
 

@@ -1,7 +1,7 @@
 """A hand-coded reference policy: the firmware's own Table I, driven by hand.
 
-This is the oracle of LEARNING-NOTES.md ("Safety ensurance with the policies the
-modules should converge to"): every primitive steers by ``y = sign(expected - phi)``
+This is the oracle of the preliminary floating-point experiment (docs/paper.md,
+section 11): every primitive steers by ``y = sign(expected - phi)``
 towards the expected steering angle that its module's reward asks for, and the mixers
 choose as eqs. (17) and (20) ask. The expected angles and the choices are the
 firmware's (:mod:`firmware.modules`, from ``firmware/agents/mba.toml``: Table I with

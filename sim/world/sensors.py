@@ -1,6 +1,6 @@
 """The eight ultrasonic range finders (URFs) A..H and a vectorised ray caster.
 
-Layout (the paper's Fig. 6 is lost; this is the reading of NOTES.md section 5): eight
+Layout (the paper's Fig. 6 is lost; this is the reading of docs/paper.md, R35): eight
 URFs 45 degrees apart around the car. A..E cover the front half, A pointing straight
 left, C straight ahead, E straight right; F, G, H cover the rear, G straight back, H
 rear-left, F rear-right. Mounting points are on the body outline, in the vehicle frame

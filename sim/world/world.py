@@ -71,7 +71,7 @@ class StepInfo:
         dropout applied, in ``[0, 660]``; 660 = no echo within range; < 60 = bump zone).
     alpha : float
         Goal angle in the vehicle frame, degrees in (-180, 180]; > 0 = goal on the
-        left (NOTES.md section 5, eq. 12's alpha).
+        left (docs/paper.md, section 7, eq. 12's alpha).
     goal_distance : float
         Rear-axle midpoint to the goal centre, cm (GD of eq. 20).
     phi : float

@@ -1,5 +1,5 @@
-"""The paper's five modules as they were coded in Python before the declaration file
-(session 6, ``firmware/modules.py``): the reference the file's five are checked against
+"""The paper's five modules coded in Python, as ``firmware/modules.py`` had them before
+the declaration file: the reference the file's five are checked against
 (``tests/firmware/test_declaration.py``), value for value.
 (Table I as it was coded: ``firmware/modules.py`` has the table.)
 """
@@ -81,7 +81,7 @@ def sb_expected(s, senses):
     """E[Y] of eq. (20): +1 (goal seeking) unless SD < rho2 and GD > rho2 (cruise).
 
     When SD and GD are both below rho2 the paper leaves the choice to "the sign
-    function"; goal seeking is chosen (LEARNING-NOTES: better than cruise, the same as
+    function"; goal seeking is chosen (docs/paper.md R32: better than cruise, the same as
     sign(SD - GD)).
     """
     if _sd(s) < senses.rho2 and s.goal_distance > senses.rho2:
