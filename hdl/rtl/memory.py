@@ -9,8 +9,9 @@ Collisions: the banks carry yosys's ``no_rw_check``: a read of an address that e
 port writes in the same cycle may return anything. Block RAMs differ there (the ECP5's
 DP16KD leaves a cross-port collision undefined, so without the attribute yosys finds
 no mapping for Amaranth's read-old-data ports); the decoder never uses such a read,
-which :class:`~.properties.CollisionProperties` proves by running the decoder beside
-one whose colliding reads return arbitrary values (``collision_probe``).
+which :class:`hdl.formal.collisions.CollisionProperties` checks to a bounded depth by
+running the decoder beside one whose colliding reads return arbitrary values
+(``collision_probe``; docs/verification.md).
 """
 
 from amaranth import *
