@@ -40,9 +40,10 @@ test: install
 	SIM=$(SIM) $(BIN)/python -m pytest -q -n 2
 
 # The documentation site (mkdocs.yml) into site/, strictly: a broken link, anchor or
-# API reference fails it. make test builds it too (tests/test_docs.py).
+# API reference fails it (not --quiet, which hides the warnings from the strict count).
+# make test builds it too (tests/test_docs.py).
 docs: install
-	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
 
 bench: install
 	$(BIN)/python bench/bench_decoder.py

@@ -137,7 +137,8 @@ def test_the_site_builds_strictly(tmp_path):
     mkdocs = Path(sys.executable).parent / "mkdocs"
     command = [str(mkdocs)] if mkdocs.exists() else [shutil.which("mkdocs") or "mkdocs"]
     env = dict(os.environ, NO_MKDOCS_2_WARNING="1")
-    done = subprocess.run(command + ["build", "--strict", "--quiet", "-d", str(tmp_path / "site")],
+    # Not --quiet: it hides the warnings from the strict count, and the build passes.
+    done = subprocess.run(command + ["build", "--strict", "-d", str(tmp_path / "site")],
                           cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stdout + done.stderr
     assert (tmp_path / "site" / "index.html").is_file()
