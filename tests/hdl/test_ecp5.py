@@ -1,4 +1,4 @@
-"""The ECP5 target (``docs/fpga.md``, section 9): the ULX3S build plan, a real bitstream
+"""The ECP5 target (``docs/fpga.md``, sections 7-9): the ULX3S build plan, a real bitstream
 and a real place and route of small shapes with the open tools, the report's fields,
 and the options' errors. The default coprocessor's figures come from
 ``bench/bench_pnr.py`` (minutes a run)."""
