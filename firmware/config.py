@@ -5,7 +5,7 @@ written out; ``docs/firmware.md`` says how each value was chosen)::
 
     seed = 0                      # exploration noise; decoder LFSR seeds derive from it
 
-    [senses]                      # the modules' input and reward functions (NOTES 5-6)
+    [senses]                      # the modules' input and reward functions (docs/paper.md 7-8)
     rho1 = 100.0                  # cruise's dangerous distance, eq. (17), cm
     ...
 
@@ -58,8 +58,8 @@ def _zero_or_one(value):
 
 
 class Senses(Table):
-    """[senses]: constants of the modules' input and reward functions (NOTES.md
-    sections 5-6)."""
+    """[senses]: constants of the modules' input and reward functions (docs/paper.md,
+    sections 7-8)."""
 
     rho1: Cm = 100.0
     """Cruise's dangerous distance of eq. (17), cm (Sec. V-A and VI-B: 100)."""
@@ -81,7 +81,8 @@ class Senses(Table):
     """Goal seeking's input alpha is clipped to +- this many degrees."""
     u_zero: Annotated[float, AfterValidator(_zero_or_one), Allowed("0 or 1"),
                       Field(json_schema_extra={"enum": [0, 1]})] = 1.0
-    """u(0), the unit step at 0 in the reward rules: 0 or 1 (LEARNING-NOTES pitfall 5)."""
+    """u(0), the unit step at 0 in the reward rules: 0 or 1 (docs/firmware.md, learning
+    pitfall 5)."""
     bump_penalty: NonNeg = 0.0
     """The reward of a bump: every module in its trial learns the transition into a bump
     with r = -bump_penalty (0: the paper's rules alone, the bump teaches nothing)."""
@@ -107,7 +108,7 @@ class Learner:
         Standard deviation of the Gaussian exploration noise of eq. (10).
     tie_noise : float
         Standard deviation of the noise when exploration is off: only breaks
-        sign(0) ties of untrained neurons (LEARNING-NOTES pitfall 4).
+        sign(0) ties of untrained neurons (docs/firmware.md, learning pitfall 4).
     actor_limit : float
         Actor weights stay within +-this after eq. (11) (beyond the paper); 0: no limit.
     """
