@@ -175,7 +175,9 @@ class DecoderState(wiring.Component):
                 m.d.sync += [created.eq(1), created_idx.eq(eng.res_created_idx)]
         with m.If(eng.set_pruned & mine):
             m.d.sync += pruned.eq(1)
-        with m.If(mine):
+        # RESULT.COUNT follows this decoder's decodes only: a clear keeps it (a shared
+        # engine's count is another decoder's then)
+        with m.If(mine & ~eng.clearing):
             m.d.sync += count.eq(eng.count_next)
         with m.If(eng.finish & mine):
             m.d.sync += [done.eq(1), cycles.eq(eng.cycles), decodes.eq(decodes + 1)]

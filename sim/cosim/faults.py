@@ -16,7 +16,6 @@ shows what they did: nothing wrong on the board.
   (:attr:`SerialBus.journal <hdl.contract.bridge.SerialBus>`).
 """
 
-import copy
 import dataclasses
 import os
 import random
@@ -30,8 +29,8 @@ from hdl.contract.bridge import FLAG, OKAY
 from hdl.contract.model import ArmDecoderModel
 from hdl.contract.regmap import COPRO_ID, GLOBAL_ADDR, GLOBAL_BASE, WINDOW_BYTES, register_map
 
-__all__ = ["KINDS", "LineFaults", "Mangler", "FaultyStream", "FaultProxy", "rebaud", "audit",
-           "history"]
+__all__ = ["KINDS", "LineFaults", "Mangler", "FaultyStream", "FaultProxy", "rebaud", "ModelBus",
+           "audit", "history"]
 
 #: The byte faults, each direction: a byte lost, a bit flipped, a byte twice, a random
 #: byte inserted before it.
@@ -315,20 +314,22 @@ def _replay(journal, models):
 
 
 def _state(bus, shapes):
-    """Every register of each decoder's map and every table word, read over ``bus``."""
-    from firmware.driver import ArmDecoderDriver
+    """Every register of each decoder's map (in one batch) and every table word, read
+    over ``bus``."""
+    from firmware.driver import ArmDecoderDriver, run_ops
     out = []
     for k, shape in enumerate(shapes):
         base = k * WINDOW_BYTES
         regs = register_map(shape)
-        values = [bus.read(base + r.offset) for r in regs]
+        values = run_ops(bus, [("r", base + r.offset) for r in regs])
         out.append((dict(zip((r.name for r in regs), values)),
                     ArmDecoderDriver(bus, shape, base=base).read_table()))
     return out
 
 
-class _ModelBus:
-    """Golden models on one bus, decoder k's window at k * 4 KiB."""
+class ModelBus:
+    """Golden models on one bus, decoder k's window at k * 4 KiB (the audit's reference,
+    and a board of models for its own tests)."""
 
     def __init__(self, models):
         self.models = models
@@ -365,19 +366,24 @@ def audit(bus, shapes, journal, in_doubt=()):
         ``ok`` (bool), ``problem`` (None or the first difference), ``doubt_done``
         (how many of the frame in doubt the board did, when ``ok``).
     """
-    models = [ArmDecoderModel(shape) for shape in shapes]
-    problem = _replay(journal, models)
+    def replayed():
+        # fresh models each time: a model's register table holds closures over the
+        # model itself, so a deep copy would still act on the original
+        models = [ArmDecoderModel(shape) for shape in shapes]
+        return models, _replay(journal, models)
+
+    problem = replayed()[1]
     if problem:
         return {"ok": False, "problem": problem, "doubt_done": None}
     board = _state(bus, shapes)
     cuts = [0] + [i for i, op in enumerate(in_doubt) if op[0] == "wait"] + [len(in_doubt)]
     first = None
     for cut in sorted(set(cuts)):
-        trial = copy.deepcopy(models)
+        trial = replayed()[0]
         for op in in_doubt[:cut]:
             if op[0] == "w":
-                _ModelBus(trial).write(op[1], op[2])
-        want = _state(_ModelBus(trial), shapes)
+                ModelBus(trial).write(op[1], op[2])
+        want = _state(ModelBus(trial), shapes)
         if want == board:
             return {"ok": True, "problem": None, "doubt_done": cut}
         first = first or _difference(board, want)

@@ -185,6 +185,9 @@ def test_decoders_sharing_engines_match_golden_models(shared):
         ref[k].clear()
     for k in range(K):
         assert rtl[k].read_table() == ref[k].read_table(), k
+        # a clear keeps the registers, RESULT too (on a shared engine, not the count
+        # of the engine's last decode, which was another decoder's)
+        assert rtl[k].read("RESULT") == ref[k].read("RESULT"), k
         x = streams[k][0]
         _write_inputs(rtl[k], x)
         _write_inputs(ref[k], x)

@@ -140,8 +140,9 @@ MUTANTS = {
         "wr_err.eq(~(wr_ok & may_write))",
         "rtl"),
     "count_misses_the_last_cycle": ("register file (RESULT)", decoder_state,
-        "with m.If(mine):\n            m.d.sync += count.eq(eng.count_next)",
-        "with m.If(mine & ~eng.finish):\n            m.d.sync += count.eq(eng.count_next)",
+        "with m.If(mine & ~eng.clearing):\n            m.d.sync += count.eq(eng.count_next)",
+        "with m.If(mine & ~eng.clearing & ~eng.finish):\n"
+        "            m.d.sync += count.eq(eng.count_next)",
         "decoder-formal"),
     "created_row_not_counted": ("high-water mark", table_port,
         "m.d.sync += rows.eq(self.rows_new)", "m.d.sync += rows.eq(self.rows_new - 1)",

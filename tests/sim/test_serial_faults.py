@@ -39,12 +39,17 @@ def records(tmp_path_factory):
                          config_text=CONFIG)
 
 
-@pytest.fixture(scope="module")
-def model_digest(tmp_path_factory):
+def _model_digest(tmp_path_factory, steps):
+    """The golden model's decoder digest of the runs here, ``steps`` steps."""
     tmp = tmp_path_factory.mktemp("model")
     (tmp / "agent.toml").write_text(CONFIG)
-    return run("two_rooms", "model", seed=SEED, steps=STEPS, config=tmp / "agent.toml",
+    return run("two_rooms", "model", seed=SEED, steps=steps, config=tmp / "agent.toml",
                out_dir=tmp / "run", progress=False)["decoder_trace_sha256"]
+
+
+@pytest.fixture(scope="module")
+def model_digest(tmp_path_factory):
+    return _model_digest(tmp_path_factory, STEPS)
 
 
 @pytest.mark.parametrize("name", list(SCENARIOS))
@@ -113,10 +118,7 @@ def pty_board(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def pty_model_digest(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("pty-model")
-    (tmp / "agent.toml").write_text(CONFIG)
-    return run("two_rooms", "model", seed=SEED, steps=PTY_STEPS, config=tmp / "agent.toml",
-               out_dir=tmp / "run", progress=False)["decoder_trace_sha256"]
+    return _model_digest(tmp_path_factory, PTY_STEPS)
 
 
 @pytest.mark.parametrize("name", list(PTY_SCENARIOS))
