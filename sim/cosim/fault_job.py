@@ -85,6 +85,10 @@ def run_scenario(sc, job, streams, reset):
                                      learn=True, out_dir=None)
             digests.append(summary["decoder_trace_sha256"])
             steps += summary["steps"]
+            if sc.get("accesses"):           # a soak: how far it is, now and then
+                print(f"{sc['name']}: {bus.accesses:,} of {sc['accesses']:,} accesses, "
+                      f"{len(digests)} episodes, {host.stats.retries} retries, "
+                      f"{time.perf_counter() - t0:.0f} s", flush=True)
         bus.flush()
         record.update(ended="recovered", digest=digests[0], episodes=len(digests),
                       steps_run=steps)
@@ -97,7 +101,9 @@ def run_scenario(sc, job, streams, reset):
                              "delayed": line.delayed}
     while clean.read(4096):           # late replies, then quiet
         pass
+    t1 = time.perf_counter()
     record["audit"] = audit(SerialBus(clean, first_seq=0x80), shapes, journal, host.in_doubt)
+    record["audit_s"] = round(time.perf_counter() - t1, 2)
     record["journal"] = len(journal)
     return record
 

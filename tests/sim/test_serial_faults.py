@@ -8,6 +8,7 @@ each, every register and table word of the board equals the golden models' that 
 the accesses the host believes done (wrong writes: 0)."""
 
 import json
+import re
 
 import pytest
 
@@ -52,6 +53,18 @@ def model_digest(tmp_path_factory):
     return _model_digest(tmp_path_factory, STEPS)
 
 
+def fault_row(name, r):
+    """One row of the fault table (``docs/serial.md``, "Faults"), from a record."""
+    link, done = r["link"], r["faults_done"]
+    injected = {k: done["to_board"][k] + done["to_host"][k] for k in done["to_board"]}
+    wrong = "0" if r["audit"]["ok"] else r["audit"]["problem"]
+    return (f"{name}: {r['ended']}" + (f" ({r['error']})" if r["ended"] == "stopped" else "")
+            + f"; faults {', '.join(f'{k} {v}' for k, v in injected.items() if v) or '-'}"
+            + f", replies held {done['delayed']}; retries {link['retries']} ("
+            f"{link['timeouts']} no reply, {link['naks']} NAK, {link['bad_replies']} bad "
+            f"reply, {link['stale']} stale); wrong writes: {wrong}")
+
+
 @pytest.mark.parametrize("name", list(SCENARIOS))
 def test_a_faulty_line_recovers_or_stops_and_writes_nothing_wrong(name, records,
                                                                   model_digest):
@@ -60,7 +73,7 @@ def test_a_faulty_line_recovers_or_stops_and_writes_nothing_wrong(name, records,
     believes it."""
     faults, _, ending = SCENARIOS[name]
     r = records[name]
-    print(name, r["ended"], r.get("error", ""), r["link"], r["faults_done"], r["audit"])
+    print(fault_row(name, r))
     assert r["ended"] == ending, r
     assert r["audit"]["ok"], r["audit"]
     if ending == "recovered":
@@ -157,8 +170,13 @@ def test_mba_run_over_a_faulty_socket_recovers_or_stops(name, pty_board, pty_mod
         assert summary["link"]["retries"] >= 1, summary["link"]    # the faults did happen
     else:
         assert rc == 2
-        assert captured.err.count("\n") == 1 and captured.err.startswith("mba: error: ")
-        assert f"serial port {url}" in captured.err and "Traceback" not in captured.err
+        # one error line, after the progress bar if the run had begun
+        lines = [line for line in re.split(r"[\r\n]", captured.err) if line.strip()]
+        errors = [line for line in lines if line.startswith("mba: error: ")]
+        assert len(errors) == 1 and "Traceback" not in captured.err, captured.err
+        assert all(line.startswith("two_rooms on serial:") for line in lines
+                   if line not in errors), captured.err
+        assert errors[0].startswith(f"mba: error: serial port {url} at 115200 baud: ")
     import serial
     clean = serial.serial_for_url(port, timeout=0.5)
     try:
