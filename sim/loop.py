@@ -292,10 +292,13 @@ def run_with_agent(agent, scenario, *, backend, seed=0, steps=None, learn=True,
     bus0 = bus_counter() if bus_counter else None
     cyc0 = cycle_counter() if cycle_counter else None
     t0 = time.perf_counter()
-    result = run_episode(agent, world, root=root, learn=learn, record=True, on_step=on_step)
+    try:
+        result = run_episode(agent, world, root=root, learn=learn, record=True,
+                             on_step=on_step)
+    finally:
+        if bar is not None:             # erased, also when the run fails: its error line
+            bar.close()                 # then starts a line of its own
     wall = time.perf_counter() - t0
-    if bar is not None:
-        bar.close()
     m = result.metrics
     n_steps = max(1, m.steps)
     summary = {
