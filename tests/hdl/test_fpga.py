@@ -430,8 +430,7 @@ def test_the_default_coprocessor_against_the_goal(tmp_path):
     assert rep["lut_levels"] <= GOAL["lut_levels"]
     assert rep["muxf"] == 0 and rep["carry"] > 0
     # The LUT goal (25%: 5,376), and a guard against regressions of the figure in
-    # docs/fpga.md (5,290 LUTs, 24.6%, with the decode pipeline and the register-file changes of
-    # section 8).
+    # docs/fpga.md (5,313 LUTs, 24.7%).
     assert rep["luts"] <= 5330
     goal = rep.goal()
     assert all(met for _, _, met in goal.values()), goal

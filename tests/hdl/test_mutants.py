@@ -4,7 +4,7 @@ block of Fig. 4 and the bus, each killed by the check the catalogue names.
 A mutant is an exact text replacement in one RTL module's source (it must match once),
 applied while the design is elaborated. Killers:
 
-``rtl``     the directed cases and a seeded random stream (``sim.cosim.decoder_cases``)
+``rtl``     the directed cases and a seeded random stream (``tests.support.decoder_cases``)
             on the RTL in Amaranth's simulator, in lockstep with the golden model
 ``busy``    a write to each writable register during a decode (SLVERR, nothing changes)
 ``formal``  the AXI4-Lite slave's properties (``hdl.formal``), proven by SymbiYosys
@@ -36,8 +36,8 @@ from hdl.contract.regmap import register_map
 from hdl.formal import AxiLiteSlaveProperties, DecoderProperties, check
 from sim.cosim.amaranth_backend import AmaranthBus
 from firmware.driver import ArmDecoderDriver
-from sim.cosim.decoder_cases import DIRECTED, random_stream
-from sim.cosim.lockstep import Lockstep
+from tests.support.decoder_cases import DIRECTED, random_stream
+from tests.support.lockstep import Lockstep
 
 import test_blocks as blocks
 
