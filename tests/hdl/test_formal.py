@@ -1,6 +1,9 @@
 """Formal properties of the RTL (``hdl/formal/``), checked by SymbiYosys with z3
-(boolector for the decoder and collision harnesses, where z3 takes minutes):
-proven by k-induction, and every cover reached (so that the proof is not vacuous)."""
+(boolector for the decoder and collision harnesses, where z3 takes minutes). Only the
+AXI4-Lite slave's properties are proven (k-induction, unbounded); the decoder's, the
+busy write's, the reset's and the collision harnesses' are checked to the depth each
+test names (bounded model checks, which say nothing past that depth). Every cover is
+reached, so that no assertion holds vacuously."""
 
 import pytest
 
