@@ -167,3 +167,14 @@ def test_every_module_has_its_api_reference():
     modules = set(_modules())
     assert not modules - entries, f"modules without an API page entry: {sorted(modules - entries)}"
     assert not entries - modules, f"API entries of no module: {sorted(entries - modules)}"
+
+
+CONFLICT_MARK = re.compile(r"^(?:<{7}|>{7}) |^={7}$", re.M)
+
+
+def test_no_file_keeps_a_merge_conflict_marker():
+    """A merge left unresolved in a page or a source file (git's ``<<<<<<<``,
+    ``=======`` and ``>>>>>>>`` lines)."""
+    found = [_where(path, text, m.start()) for path in sorted(set(_sources()) | set(PAGES))
+             for text in [_text(path)] for m in CONFLICT_MARK.finditer(text)]
+    assert not found, "merge conflict markers:\n" + "\n".join(found)
