@@ -1,8 +1,10 @@
 """Formal properties of the RTL (``hdl/formal/``), checked by SymbiYosys with z3
 (boolector for the decoder, collision and serial-link harnesses, where z3 takes
-minutes): proven by k-induction where a test says ``prove``, checked to the test's depth
-from reset where it says ``bmc``, and every cover reached (so that the check is not
-vacuous)."""
+minutes). The AXI4-Lite slave's, the UART's transmitter and glitch, the bridge's and the
+power-on reset's properties are proven (k-induction, unbounded); the decoder's, the busy
+write's, the reset's, the collision harnesses' and the UART loopback's are checked to
+the depth each test names (bounded model checks, which say nothing past that depth).
+Every cover is reached, so that no assertion holds vacuously."""
 
 import pytest
 
