@@ -15,6 +15,7 @@ from hdl.contract.errors import MbaError
 from hdl.contract.model import ArmDecoderModel
 from sim.cli import main
 from sim.loop import agent_shapes
+from tests.support.terminal import terminal_lines
 
 import paper_five_python as reference
 
@@ -297,8 +298,9 @@ def test_a_run_that_overflows_is_one_line(tmp_path, capsys):
                          'inputs = ["1' + "0" * 200 + ' * 1' + "0" * 200 + ' * alpha", "phi"]'))
     assert main(["run", "--scenario", "two_rooms", "--agent", str(path), "--steps", "3",
                  "--out", str(tmp_path / "run")]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "module goal_seeking: inputs[0] = " in err[0] and \
+    err = terminal_lines(capsys.readouterr().err)
+    assert len(err) == 1 and err[0].startswith("mba: error: ") and \
+        "module goal_seeking: inputs[0] = " in err[0] and \
         "gives a number too large for a float" in err[0], err
 
 

@@ -8,7 +8,6 @@ each, every register and table word of the board equals the golden models' that 
 the accesses the host believes done (wrong writes: 0)."""
 
 import json
-import re
 
 import pytest
 
@@ -16,6 +15,7 @@ from firmware.declaration import paper_declaration
 from sim.cosim.fault_job import run_fault_job
 from sim.loop import agent_config, agent_shapes
 from sim.run import run
+from tests.support.terminal import terminal_lines
 
 SEED, STEPS, DIVISOR = 3, 6, 4
 #: Decoders of 8 neurons: the audit reads every table word over the line.
@@ -170,12 +170,9 @@ def test_mba_run_over_a_faulty_socket_recovers_or_stops(name, pty_board, pty_mod
         assert summary["link"]["retries"] >= 1, summary["link"]    # the faults did happen
     else:
         assert rc == 2
-        # one error line, after the progress bar if the run had begun
-        lines = [line for line in re.split(r"[\r\n]", captured.err) if line.strip()]
-        errors = [line for line in lines if line.startswith("mba: error: ")]
+        # one error line, the progress bar erased before it
+        errors = terminal_lines(captured.err)
         assert len(errors) == 1 and "Traceback" not in captured.err, captured.err
-        assert all(line.startswith("two_rooms on serial:") for line in lines
-                   if line not in errors), captured.err
         assert errors[0].startswith(f"mba: error: serial port {url} at 115200 baud: ")
     import serial
     clean = serial.serial_for_url(port, timeout=0.5)
