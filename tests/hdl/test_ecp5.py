@@ -67,7 +67,8 @@ def test_a_small_coprocessor_builds_to_a_bitstream_that_meets_the_board_clock(tm
     assert re.search(r"Max frequency for clock .*: [\d.]+ MHz \(PASS at 25\.00 MHz\)", tim)
     rep = json.loads((out / "utilisation.json").read_text())
     assert rep["fmax_mhz"] >= 25 and rep["constraint_mhz"] == 25
-    assert rep["ramb16"] == 2 * 4                      # 66-bit words, 18-bit DP16KD ports
+    # per decoder 66-bit words on 18-bit DP16KD ports; the bridge's frame and reply buffers
+    assert rep["ramb16"] == 2 * 4 + 2
     assert rep["mult18x18"] == 2                       # the shared engine's, one per input
     assert rep["cells"]["TRELLIS_FF"] == rep["ffs"] and rep["luts"] > 0
     assert rep["decoders"] == [DecoderParams(neurons=16).to_dict()] * 2
