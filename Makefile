@@ -7,7 +7,7 @@ OUT    ?= runs/default
 # Simulators for the cocotb suites: icarus, verilator or all.
 SIM    ?= all
 
-.PHONY: install run test test-fast bench docs clean
+.PHONY: install run test test-slow bench docs clean
 
 install: $(STAMP) iverilog
 
@@ -38,7 +38,11 @@ run: install
 test: install
 	$(BIN)/lint-imports --no-logo --no-cache
 	$(BIN)/ruff check --quiet .
-	SIM=$(SIM) $(BIN)/python -m pytest -q -n 2
+	SIM=$(SIM) $(BIN)/python -m pytest -q -n 2 --dist loadgroup
+
+# The tests marked slow (README.md): the deep checks and the rest of the matrix.
+test-slow: install
+	SIM=$(SIM) $(BIN)/python -m pytest -q -n 2 --dist loadgroup -m slow
 
 # The documentation site (mkdocs.yml) into site/, strictly: a broken link, anchor or
 # API reference fails it (not --quiet, which hides the warnings from the strict count).

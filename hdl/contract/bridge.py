@@ -39,9 +39,9 @@ from .regmap import GLOBAL_ADDR
 __all__ = ["FLAG", "ESC", "ESC_XOR", "OP_WRITE", "OP_READ", "OP_WAIT", "OP_ARGS",
            "ENTRY_BYTES", "OKAY", "STILL_BUSY", "SLVERR", "BAD_OP", "FRAME_BYTES",
            "REPLY_BYTES", "MIN_FRAME", "FRAME_TIMEOUT_BITS", "WAIT_CYCLES", "TRIES", "WAIT_TRIES",
-           "GLOBAL_STATUS", "GLOBAL_BUSY_MASK", "DEFAULT_BAUD", "crc16", "stuff", "encode_frame",
-           "FrameDecoder", "request_payload", "reply_payload", "parse_reply", "LinkStats",
-           "SerialBus"]
+           "GLOBAL_STATUS", "GLOBAL_BUSY_MASK", "DEFAULT_BAUD", "ECP5_CLOCK_HZ", "crc16", "stuff",
+           "encode_frame", "FrameDecoder", "request_payload", "reply_payload", "parse_reply",
+           "LinkStats", "SerialBus"]
 
 FLAG = 0x7E
 ESC = 0x7D
@@ -74,6 +74,9 @@ GLOBAL_STATUS = GLOBAL_ADDR["STATUS"]
 GLOBAL_BUSY_MASK = 0x7FFF << 16
 #: The board top's bit rate unless it is built for another (``hdl.rtl.board.BoardTop``).
 DEFAULT_BAUD = 115200
+#: The design clock of an ECP5 board top, Hz: its PLL's output from the 25 MHz
+#: oscillator, unless it is built for another (``hdl.rtl.board.ECP5ClockReset``).
+ECP5_CLOCK_HZ = 100_000_000
 
 _CRC_TABLE = []
 for _b in range(256):

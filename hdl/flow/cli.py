@@ -11,7 +11,7 @@ from pathlib import Path
 from ..contract.options import (add_decoder_options, add_learning_options,
                                learning_from_args, params_from_args)
 from ..contract.params import DecoderParams
-from ..contract.bridge import DEFAULT_BAUD
+from ..contract.bridge import DEFAULT_BAUD, ECP5_CLOCK_HZ
 from ..contract.errors import MbaError
 from ..contract.fileio import (AMARANTH_GENERATED, FORCE_HELP, VERILOG, OutputKind,
                               check_output_dir, check_overwrite, json_kind, magic_kind,
@@ -131,6 +131,10 @@ def register(sub, *, agent_coprocessor=None, agent_help="the agent"):
                    help="decoders in the coprocessor (default 5)")
     p.add_argument("--baud", type=int, default=DEFAULT_BAUD,
                    help=f"UART bit rate (default {DEFAULT_BAUD})")
+    p.add_argument("--clock-mhz", type=float, default=None, metavar="F",
+                   help=f"ulx3s: the design clock its PLL makes from the 25 MHz oscillator "
+                        f"(default {ECP5_CLOCK_HZ / 1e6:g}); the build fails if timing is "
+                        f"not met")
     add_decoder_options(p)
     add_learning_options(p)
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
@@ -366,6 +370,7 @@ def _build(args, agent):
         check_fits(decoders, "a coprocessor of " + _what(agent, decoders, params),
                    shared_engine=True)
     learning = learning_from_args(args)
+    args.clock_hz = _clock_hz(args)
     check_output_dir(args.out, {}, option="--out")       # not a file
     # The plan (or the build) is made in a scratch directory first: its files are
     # checked against --out before any is copied there (docs/inputs.md).
@@ -375,7 +380,7 @@ def _build(args, agent):
             report = _build_bitstream(args, tmp, decoders, learning, agent)
         else:
             build_plan(args.platform, tmp, decoders=decoders, learning=learning,
-                       baud=args.baud)
+                       baud=args.baud, clock_hz=args.clock_hz)
             report = None
         files = sorted(str(p.relative_to(tmp)) for p in Path(tmp).rglob("*") if p.is_file())
         check_output_dir(out, build_kinds(files), force=args.force, option="--out")
@@ -396,13 +401,29 @@ def _build(args, agent):
     return 0
 
 
+def _clock_hz(args):
+    """``--clock-mhz`` in Hz (None when not given); MbaError for a clock the PLL cannot
+    make, or on a platform without one."""
+    from ..rtl.board import design_clock_hz, pll_dividers
+    from .platforms import get_platform
+    if args.clock_mhz is None:
+        return None
+    if not 1 <= args.clock_mhz <= 400:
+        raise MbaError(f"--clock-mhz must be 1..400 (MHz), not {args.clock_mhz:g}")
+    hz = round(args.clock_mhz * 1e6)
+    platform = get_platform(args.platform)
+    design_clock_hz(platform, hz)
+    pll_dividers(int(platform.default_clk_frequency), hz)
+    return hz
+
+
 def _build_bitstream(args, tmp, decoders, learning, agent):
     import json
 
     from ..contract.fileio import atomic_write_text
     from .build import build_bitstream
     report = build_bitstream(args.platform, tmp, decoders=decoders, learning=learning,
-                             baud=args.baud)
+                             baud=args.baud, clock_hz=args.clock_hz)
     report["decoders"] = [p.to_dict() for p in decoders]
     if agent is not None:
         report.update(agent.report_fields())

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from ..contract.errors import MbaError
 
-__all__ = ["verilator_env", "run_yosys", "run_tool", "find_tool", "tool_command",
+__all__ = ["verilator_env", "run_yosys", "run_tool", "tool_failure", "find_tool", "tool_command",
            "yosys_cells"]
 
 
@@ -59,9 +59,15 @@ def run_tool(cmd, cwd, what, *, env=None, tail=1, timeout_s=None, check=True):
     except subprocess.TimeoutExpired:
         raise MbaError(f"{what} had not finished after {timeout_s:g} s and was stopped") from None
     if check and proc.returncode:
-        lines = [ln for ln in (proc.stdout + proc.stderr).splitlines() if ln.strip()]
-        raise MbaError(f"{what} failed: {' '.join(ln.strip() for ln in lines[-tail:])}")
+        raise tool_failure(proc, what, tail=tail)
     return proc
+
+
+def tool_failure(proc, what, *, tail=1):
+    """The MbaError of a failed run: ``what`` failed, and the last ``tail`` lines it
+    printed (its error output last)."""
+    lines = [ln for ln in (proc.stdout + proc.stderr).splitlines() if ln.strip()]
+    return MbaError(f"{what} failed: {' '.join(ln.strip() for ln in lines[-tail:])}")
 
 
 def run_yosys(script, cwd):

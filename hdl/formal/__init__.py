@@ -11,11 +11,11 @@ from .bridge import BridgeProperties
 from .bus import AxiLiteSlaveProperties
 from .collisions import CollisionProperties, CoprocessorCollisionProperties
 from .decoder import BusyWriteProperties, DecoderProperties, ResetProperties
-from .reset import ResetReleaseProperties
+from .reset import BoardResetProperties
 from .sby import SOLVERS, check, sby_available
 from .uart import UartLoopbackProperties, UartRxGlitchProperties, UartTxProperties
 
 __all__ = ["AxiLiteSlaveProperties", "DecoderProperties", "BusyWriteProperties",
            "ResetProperties", "CollisionProperties", "CoprocessorCollisionProperties",
            "UartTxProperties", "UartRxGlitchProperties", "UartLoopbackProperties",
-           "BridgeProperties", "ResetReleaseProperties", "check", "sby_available", "SOLVERS"]
+           "BridgeProperties", "BoardResetProperties", "check", "sby_available", "SOLVERS"]

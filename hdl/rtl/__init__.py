@@ -31,8 +31,9 @@
 ``bridge.py``             ``BridgeCore`` (serial frames to AXI4-Lite), ``UartBridge``
                           (it between the UART's halves) and ``BridgeTop`` (the
                           coprocessor behind it)
-``board.py``              ``BoardTop`` on a platform's pins, ``PowerOnReset`` (its
-                          counter ``ResetRelease``)
+``board.py``              ``BoardTop`` on a platform's pins; on an ECP5 board
+                          ``ECP5ClockReset`` (the PLL, ``BoardReset`` from its lock
+                          and the user button's ``Debouncer``)
 ========================  ==========================================================
 
 Every block imports only blocks below it and the contract (the ``hdl.rtl`` layers

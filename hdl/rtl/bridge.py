@@ -186,6 +186,7 @@ class BridgeCore(wiring.Component):
         end = Signal(range(self.frame_bytes + 1))
         wptr = Signal(range(self.reply_bytes + 1))
         op = Signal(8)
+        code = Signal(8)                   # the frame's byte at ptr, a cycle late
         need = Signal(3)
         args = Signal(48)                  # address (16) and data (32), MSB first
         entry = Signal(40)                 # entry bytes, sent MSB first
@@ -215,13 +216,16 @@ class BridgeCore(wiring.Component):
                     m.next = "OP"
             with m.State("OP"):                    # the read port shows frame[ptr]
                 m.d.comb += self.executing.eq(1)
+                # the operation's byte registered: the block RAM's read data decides
+                # the next state a cycle later, not through it (the board's clock)
+                m.d.sync += code.eq(rd.data)
                 with m.If(ptr == end):
                     m.next = "DONE"
                 with m.Else():
                     m.next = "OP_TAKE"
             with m.State("OP_TAKE"):
                 m.d.comb += self.executing.eq(1)
-                self._take_op(m, rd.data, ptr, op, need, entry, left, stop, wait)
+                self._take_op(m, code, ptr, op, need, entry, left, stop, wait)
             with m.State("ARG"):
                 m.d.comb += self.executing.eq(1)
                 with m.If(ptr == end):             # a truncated operation
@@ -305,23 +309,25 @@ class BridgeCore(wiring.Component):
         slen = Signal(range(self.reply_bytes + 1))
         cur = Signal(8)
         part = Signal(2)                   # cur is: 0 payload, 1 CRC high, 2 CRC low
-        m.d.comb += [rd.addr.eq(sptr), crc.data.eq(rd.data)]
+        byte = Signal(8)                   # reply[sptr], registered (as the executor's code)
+        m.d.comb += [rd.addr.eq(sptr), crc.data.eq(byte)]
         with m.FSM():
             with m.State("IDLE"):
+                # sptr is 0 from here on, so that NEXT's first cycle shows reply[0]
                 with m.If(self.nak):
-                    m.d.sync += [slen.eq(0), self.nak.eq(0)]
+                    m.d.sync += [slen.eq(0), self.nak.eq(0), sptr.eq(0)]
                     m.next = "OPEN"
                 with m.Elif(reply_go):
-                    m.d.sync += [slen.eq(reply_len), reply_go.eq(0)]
+                    m.d.sync += [slen.eq(reply_len), reply_go.eq(0), sptr.eq(0)]
                     m.next = "OPEN"
             with m.State("OPEN"):
                 m.d.comb += [sending.eq(1), tx.valid.eq(1), tx.payload.eq(FLAG),
                              crc.start.eq(1)]
                 with m.If(tx.ready):
-                    m.d.sync += sptr.eq(0)
                     m.next = "NEXT"
             with m.State("NEXT"):                  # the read port shows reply[sptr]
                 m.d.comb += sending.eq(1)
+                m.d.sync += byte.eq(rd.data)
                 with m.If(sptr == slen):
                     m.d.sync += [cur.eq(crc.crc[8:]), part.eq(1)]
                     m.next = "PUT"
@@ -329,7 +335,7 @@ class BridgeCore(wiring.Component):
                     m.next = "TAKE"
             with m.State("TAKE"):
                 m.d.comb += [sending.eq(1), crc.valid.eq(1)]
-                m.d.sync += [cur.eq(rd.data), part.eq(0), sptr.eq(sptr + 1)]
+                m.d.sync += [cur.eq(byte), part.eq(0), sptr.eq(sptr + 1)]
                 m.next = "PUT"
             with m.State("PUT"):                   # a flag or ESC inside goes escaped
                 m.d.comb += sending.eq(1)

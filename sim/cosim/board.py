@@ -53,7 +53,7 @@ def _write(fd, data):
 
 @contextlib.contextmanager
 def simulated_board(shapes, *, build_root, sim="icarus", divisor=8, idle_s=60.0,
-                    start_timeout_s=120.0):
+                    start_timeout_s=120.0, status_file=None):
     """Run a simulated board of ``shapes`` (one decoder each) while the ``with`` body
     runs; yields the device path of its serial port.
 
@@ -70,6 +70,11 @@ def simulated_board(shapes, *, build_root, sim="icarus", divisor=8, idle_s=60.0,
         The simulation ends by itself after this many seconds without a byte.
     start_timeout_s : float
         How long to wait for the simulation to open its port.
+    status_file : path, optional
+        Where the simulation writes, each time it starts to wait for the host, a JSON
+        object: ``waits`` (how many times it has), ``sim_ns`` (its simulated time).
+        A test's way to know what the board did in simulated time, whatever the
+        machine's speed.
     """
     from hdl.contract.errors import MbaError
     from . import runner
@@ -82,7 +87,8 @@ def simulated_board(shapes, *, build_root, sim="icarus", divisor=8, idle_s=60.0,
     built = build_top(sim, list(shapes), build_root=build_root, uart_divisor=divisor)
     with tempfile.TemporaryDirectory(prefix="mba-board-") as tmp:
         job = {"port_file": str(Path(tmp) / "port"), "stop_file": str(Path(tmp) / "stop"),
-               "divisor": divisor, "idle_s": idle_s}
+               "divisor": divisor, "idle_s": idle_s,
+               "status_file": None if status_file is None else str(status_file)}
         (Path(tmp) / "job.json").write_text(json.dumps(job))
         ended = []
 
@@ -124,6 +130,7 @@ if cocotb is not None and os.environ.get(BOARD_ENV):
         import tty
 
         from cocotb.triggers import Timer
+        from cocotb.utils import get_sim_time
 
         from hdl.contract.fileio import atomic_write_text
         from .runner import CLOCK_NS
@@ -140,7 +147,7 @@ if cocotb is not None and os.environ.get(BOARD_ENV):
         char = Timer(job["divisor"] * CLOCK_NS * CHAR_BITS, "ns")
         busy = int_reader(dut.bridge_busy)
         stop = Path(job["stop_file"])
-        quiet = 0
+        quiet = waits = 0
         out = bytearray()             # bytes for the host that the pty has no room for yet
         last_byte = time.monotonic()
         try:
@@ -149,6 +156,10 @@ if cocotb is not None and os.environ.get(BOARD_ENV):
                         and not busy())
                 quiet = quiet + CHAR_BITS if idle else 0
                 if quiet > QUIET_BITS:
+                    if quiet - CHAR_BITS <= QUIET_BITS and job["status_file"]:
+                        waits += 1
+                        atomic_write_text(job["status_file"], json.dumps(
+                            {"waits": waits, "sim_ns": get_sim_time("ns")}))
                     # the bridge waits for the host: wait for it, time stands still
                     ready, _, _ = select.select([master], [], [], 0.1)
                     if not (ready or out) and time.monotonic() - last_byte > job["idle_s"]:

@@ -48,12 +48,15 @@ def test_the_ulx3s_plan_reads_the_verilog_and_pins_the_board(tmp_path):
                        ("uart_0__tx__io", "L4"), ("led_0__io", "B2"), ("led_7__io", "H3")):
         assert f'LOCATE COMP "{port}" SITE "{site}";' in lpf
     assert 'FREQUENCY PORT "clk25_0__io" 25000000' in lpf
+    assert 'LOCATE COMP "button_fire_0__io" SITE "R1";' in lpf
+    verilog = (tmp_path / "mba_top.v").read_text()
+    assert "EHXPLLL" in verilog and "CLKOP_DIV(32'd6)" in verilog
     script = (tmp_path / "build_mba_top.sh").read_text()
     assert ("--placer-heap-timingweight 40 --seed 1 --report mba_top.report.json" in script
             and "--85k" in script)
 
 
-def test_a_small_coprocessor_builds_to_a_bitstream_that_meets_the_board_clock(tmp_path, capsys):
+def test_a_small_coprocessor_builds_to_a_bitstream_that_meets_the_pll_clock(tmp_path, capsys):
     out = tmp_path / "board"
     assert main(["build", "--platform", "ulx3s", "--out", str(out), "--decoders", "2",
                  *SMALL]) == 0
@@ -64,9 +67,12 @@ def test_a_small_coprocessor_builds_to_a_bitstream_that_meets_the_board_clock(tm
     assert b"\xff\xff\xbd\xb3" in bit[:64]             # the ECP5 sync word
     assert len(bit) > 100_000
     tim = (out / "mba_top.tim").read_text()
-    assert re.search(r"Max frequency for clock .*: [\d.]+ MHz \(PASS at 25\.00 MHz\)", tim)
+    # the PLL's output, timed at the design clock the PLL makes from the oscillator
+    assert re.search(r"Max frequency for clock .*clock_reset.clk.*: [\d.]+ MHz "
+                     r"\(PASS at 100\.00 MHz\)", tim), tim[-2000:]
     rep = json.loads((out / "utilisation.json").read_text())
-    assert rep["fmax_mhz"] >= 25 and rep["constraint_mhz"] == 25
+    assert rep["fmax_mhz"] >= 100 and rep["constraint_mhz"] == 100
+    assert rep["cells"].get("EHXPLLL") == 1
     # per decoder 66-bit words on 18-bit DP16KD ports; the bridge's frame and reply buffers
     assert rep["ramb16"] == 2 * 4 + 2
     assert rep["mult18x18"] == 2                       # the shared engine's, one per input

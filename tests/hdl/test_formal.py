@@ -1,17 +1,19 @@
 """Formal properties of the RTL (``hdl/formal/``), checked by SymbiYosys with z3
 (boolector for the decoder, collision and serial-link harnesses, where z3 takes
 minutes). The AXI4-Lite slave's, the UART's transmitter and glitch, the bridge's and the
-power-on reset's properties are proven (k-induction, unbounded); the decoder's, the busy
+board reset's properties are proven (k-induction, unbounded); the decoder's, the busy
 write's, the reset's, the collision harnesses' and the UART loopback's are checked to
 the depth each test names (bounded model checks, which say nothing past that depth).
-Every cover is reached, so that no assertion holds vacuously."""
+Every cover is reached, so that no assertion holds vacuously. The deep decoder checks
+and covers (minutes each) are marked ``slow``: ``pytest -m slow tests/hdl/test_formal.py``
+runs them; ``make test`` checks the decoder to depth 24."""
 
 import pytest
 
 from hdl.contract.params import DecoderParams
 from hdl.formal import (AxiLiteSlaveProperties, BridgeProperties, BusyWriteProperties,
                         CollisionProperties, CoprocessorCollisionProperties,
-                        DecoderProperties, ResetProperties, ResetReleaseProperties,
+                        DecoderProperties, ResetProperties, BoardResetProperties,
                         UartLoopbackProperties, UartRxGlitchProperties, UartTxProperties,
                         check)
 
@@ -34,16 +36,19 @@ SMALL = DecoderParams(neurons=4, dims=1, width=4, lanes=1, centre_frac=0)
 TINY = DecoderParams(neurons=2, dims=1, width=4, lanes=1, centre_frac=0)
 
 
-def test_decoder_bounded(tmp_path):
-    """44 cycles from reset (~90 s with boolector; z3 takes 6 minutes at 32): the clear
-    after reset, a decode that creates and one that updates, the third decode's
-    prune (the covers below); the ACTIVE read-back is the next test."""
-    summary = check(DecoderProperties(SMALL, active_list=False), "bmc", depth=44,
+@pytest.mark.parametrize("depth", [24, pytest.param(44, marks=pytest.mark.slow)])
+def test_decoder_bounded(depth, tmp_path):
+    """44 cycles from reset (~6 minutes with boolector; z3 takes 6 minutes at 32): the
+    clear after reset, a decode that creates and one that updates, the third decode's
+    prune (the covers below); the ACTIVE read-back is the next test. ``make test``
+    checks to depth 24: the clear after reset and the first decode, a create."""
+    summary = check(DecoderProperties(SMALL, active_list=False), "bmc", depth=depth,
                     workdir=tmp_path, solver="boolector")
     print(summary)
     assert "DONE (PASS" in summary
 
 
+@pytest.mark.slow
 def test_decoder_active_list_reads_back(tmp_path):
     """With the ACTIVE reads (~60 s at depth 36: the lists of a create and an update;
     each step costs several times more with them, 44 took 4-7 minutes)."""
@@ -53,6 +58,7 @@ def test_decoder_active_list_reads_back(tmp_path):
     assert "DONE (PASS" in summary
 
 
+@pytest.mark.slow
 def test_decoder_covers(tmp_path):
     """Create (step 16), update (29), two active neurons (38) and a prune (41)."""
     summary = check(DecoderProperties(SMALL, deep_covers=True), "cover", depth=42,
@@ -61,6 +67,7 @@ def test_decoder_covers(tmp_path):
     assert "DONE (PASS" in summary and summary.count("reached cover statement") == 4
 
 
+@pytest.mark.slow
 def test_decoder_covers_a_full_memory(tmp_path):
     """N = 2 (TINY): create (step 14), FULL (24), update (27), prune (36), two
     active neurons (39) (~85 s with the other core busy)."""
@@ -104,8 +111,9 @@ TINY_L2 = DecoderParams(neurons=4, dims=1, width=4, lanes=2, centre_frac=0)
 
 
 
-@pytest.mark.parametrize("params,mode,depth", [(TINY, "bmc", 16), (TINY, "cover", 34),
-                                               (TINY_L2, "bmc", 11)])
+@pytest.mark.parametrize("params,mode,depth", [
+    (TINY, "bmc", 16), pytest.param(TINY, "cover", 34, marks=pytest.mark.slow),
+    (TINY_L2, "bmc", 11)])
 def test_a_read_that_collides_with_a_write_is_never_used(params, mode, depth, tmp_path):
     """What makes ``no_rw_check`` on the table's banks sound (hdl/rtl/memory.py): a decoder
     whose colliding reads return arbitrary values answers as one whose reads do not."""
@@ -174,10 +182,17 @@ def test_the_bridge_executes_good_fresh_frames_only(mode, depth, tmp_path):
         assert summary.count("reached cover statement") == 4
 
 
-@pytest.mark.parametrize("mode,depth", [("prove", 20), ("cover", 34)])
-def test_the_power_on_reset_is_held_for_16_cycles_then_released(mode, depth, tmp_path):
-    summary = check(ResetReleaseProperties(), mode, depth=depth, workdir=tmp_path,
+@pytest.mark.parametrize("shape,mode,depth", [
+    ({"cycles": 16, "debounce_cycles": 1 << 20}, "prove", 4), ({}, "cover", 24)])
+def test_the_board_reset_is_held_from_configuration_unlock_and_press(shape, mode, depth,
+                                                                     tmp_path):
+    """Proven by k-induction (depth 4, ~5 s) on the built shape: the reset is low exactly
+    16 cycles after the lock and the debounced button last asked for it, and the button
+    is seen only after holding still for 2^20 cycles. The covers, on a shape of 4 cycles
+    and a 4-cycle debounce: the release after configuration, after an unlock, after a
+    press, and a bounce of 3 cycles unseen."""
+    summary = check(BoardResetProperties(**shape), mode, depth=depth, workdir=tmp_path,
                     solver="boolector")
     assert "DONE (PASS" in summary
     if mode == "cover":
-        assert summary.count("reached cover statement") == 2
+        assert summary.count("reached cover statement") == 4

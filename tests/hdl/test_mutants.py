@@ -17,11 +17,14 @@ applied while the design is elaborated. Killers:
 ``bridge-formal``  the bridge's properties (``BridgeProperties``), proven by k-induction
 ``uart-formal``  the UART's properties: the glitch proof, then the transmitter's timing
             and the loopback to depth 44
-``reset-formal``  the power-on reset's property (``ResetReleaseProperties``), proven
+``reset-formal``  the board reset's properties (``BoardResetProperties``), proven by
+            k-induction on the built shape (16 cycles, a 2^20-cycle debounce)
 ``block``   the block tests of the mutant's module (``tests/hdl/test_blocks.py``): the
             block alone against the golden model's function for it
 
-A mutant may name several killers (a tuple): each must kill it.
+A mutant may name several killers (a tuple): each must kill it. ``make test`` runs the
+mutants whose killers fail within seconds; the rest (``SLOW_MUTANTS``) run with
+``pytest -m slow tests/hdl/test_mutants.py``.
 
 ``docs/verification.md`` lists the catalogue with its killers.
 """
@@ -41,7 +44,7 @@ from hdl.contract.model import ArmDecoderModel, SLVERR
 from hdl.contract.params import DecoderParams, LearningParams
 from hdl.contract.regmap import register_map
 from hdl.formal import (AxiLiteSlaveProperties, BridgeProperties, DecoderProperties,
-                        ResetReleaseProperties, UartLoopbackProperties, UartRxGlitchProperties,
+                        BoardResetProperties, UartLoopbackProperties, UartRxGlitchProperties,
                         UartTxProperties, check)
 from sim.cosim.amaranth_backend import AmaranthBus
 from firmware.driver import ArmDecoderDriver
@@ -192,8 +195,14 @@ MUTANTS = {
     "uart_stop_bit_sent_low": ("UART (transmitter)", uart,
         "frame.eq(Cat(C(0, 1), self.data, C(1, 1)))",
         "frame.eq(Cat(C(0, 1), self.data, C(0, 1)))", "uart-formal"),
-    "reset_released_a_cycle_early": ("power-on reset", board,
-        "held = count < self.cycles", "held = count < self.cycles - 1", "reset-formal"),
+    "reset_released_a_cycle_early": ("board reset", board,
+        "m.d.comb += self.rst.eq(count < self.cycles)",
+        "m.d.comb += self.rst.eq(count < self.cycles - 1)", "reset-formal"),
+    "reset_ignores_the_pll_lock": ("board reset", board,
+        "with m.If(button.pressed | ~locked):", "with m.If(button.pressed):", "reset-formal"),
+    "button_debounced_a_cycle_short": ("board reset (debouncer)", board,
+        "with m.Elif(count == self.cycles - 1):", "with m.Elif(count == self.cycles - 2):",
+        "reset-formal"),
 }
 
 
@@ -340,8 +349,8 @@ def kill_uart_formal(monkeypatch, module, old, new, tmp_path):
 
 def kill_reset_formal(monkeypatch, module, old, new, tmp_path):
     with mutated(monkeypatch, module, old, new):
-        return _first_failed([("reset properties", ResetReleaseProperties(), "prove", 20)],
-                             tmp_path)
+        return _first_failed([("reset properties", BoardResetProperties(
+            cycles=16, debounce_cycles=1 << 20), "prove", 4)], tmp_path)
 
 
 #: The block tests of each module (``tests/hdl/test_blocks.py``), for the killer ``block``:
@@ -388,7 +397,20 @@ KILLERS = {
 }
 
 
-@pytest.mark.parametrize("name", list(MUTANTS))
+#: Mutants whose killers run for more than ~15 s before they fail (the lockstep's long
+#: streams, the decoder's bounded checks): with ``-m slow``, outside ``make test``.
+SLOW_MUTANTS = {
+    "normaliser_adds_offset", "normaliser_negative_saturates_high",
+    "distance_sign_from_wrong_bit", "match_ignores_valid", "lfsr_wrong_feedback",
+    "nearest_is_farthest", "clear_stops_a_row_early", "partial_strobe_write_carried_out",
+    "read_only_writable", "table_index_unchecked", "table_index_refused_with_okay",
+    "count_misses_the_last_cycle", "created_row_not_counted", "active_past_count_not_none",
+    "update_walk_one_cycle_short",
+}
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW_MUTANTS
+                                  else n for n in MUTANTS])
 def test_mutant_is_killed(name, monkeypatch, tmp_path):
     block, module, old, new, killers = MUTANTS[name]
     verdicts = []
@@ -410,7 +432,7 @@ def test_the_unmutated_rtl_passes_the_killers(monkeypatch, tmp_path):
     same = "value = byte ^ Mux(self.esc, ESC_XOR, 0)"
     assert kill_bridge(monkeypatch, bridge, same, same) is None
     assert kill_bridge_formal(monkeypatch, bridge, same, same, tmp_path / "bridge") is None
-    same = "held = count < self.cycles"
+    same = "m.d.comb += self.rst.eq(count < self.cycles)"
     assert kill_reset_formal(monkeypatch, board, same, same, tmp_path / "reset") is None
     same = "m.d.comb += [self.valid.eq(line), self.data.eq(shift)]"
     assert kill_uart(monkeypatch, uart, same, same) is None
@@ -424,7 +446,7 @@ def test_catalogue_covers_every_block():
     assert {"normaliser", "distance", "neuron unit", "centre update", "threshold update",
             "pruning", "memory write-back", "high-water mark", "control FSM",
             "register file", "AXI4-Lite slave", "UART bridge", "UART",
-            "power-on reset"} <= blocks
+            "board reset"} <= blocks
     assert len(MUTANTS) >= 20
     named = {k for *_, ks in MUTANTS.values() for k in ((ks,) if isinstance(ks, str) else ks)}
     assert named == set(KILLERS)

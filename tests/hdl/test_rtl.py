@@ -29,7 +29,13 @@ def make(params, learning=None):
     return ls
 
 
-@pytest.fixture(params=list(SHAPES), scope="module")
+#: Run with ``-m slow`` only: eight lanes (the cocotb suites run an eight-lane shape in
+#: ``make test``).
+SLOW_SHAPES = {"N64-n2-W8-L8"}
+
+
+@pytest.fixture(params=[pytest.param(k, marks=pytest.mark.slow) if k in SLOW_SHAPES else k
+                        for k in SHAPES], scope="module")
 def shape(request):
     return SHAPES[request.param]
 

@@ -24,6 +24,7 @@ def seven(tmp_path_factory):
     return path
 
 
+@pytest.mark.slow
 def test_seven_modules_on_seven_decoders_on_verilator_in_lockstep(seven, tmp_path):
     """The checkpoint brings its declaration: no --agent needed (giving it is the same)."""
     if verilator_env() is None:
@@ -101,6 +102,7 @@ def test_agent_options_of_the_hardware_commands(tmp_path, capsys, monkeypatch, a
     assert not (tmp_path / "x.v").exists() and not (tmp_path / "plan").exists()
 
 
+@pytest.mark.slow
 def test_synth_says_whether_a_declared_mba_fits(tmp_path, capsys):
     """A small declared agent (16 neurons a decoder) through yosys: the report names the
     agent and its modules and says it fits."""

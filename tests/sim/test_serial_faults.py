@@ -5,7 +5,8 @@ serial --port socket://...`` through the fault proxy in front of a simulated boa
 pseudo-terminal. Each run
 recovers with the golden model's decoder digest, or stops with one error line; after
 each, every register and table word of the board equals the golden models' that had
-the accesses the host believes done (wrong writes: 0)."""
+the accesses the host believes done (wrong writes: 0). ``make test`` runs one scenario
+of each ending; ``-m slow`` runs them all (``docs/serial.md``, the fault table)."""
 
 import json
 
@@ -33,11 +34,25 @@ SCENARIOS = {
 }
 
 
+#: Scenarios run with ``-m slow`` only (``make test`` runs a byte fault, a held reply,
+#: the baud mismatch and the cut: each way a run ends); each runs alone on a board.
+SLOW_SCENARIOS = {"drop", "dup", "insert", "baud_2.5%"}
+
+
+def _records(tmp_path_factory, names):
+    tmp = tmp_path_factory.mktemp("faults")
+    return run_fault_job(tmp, {n: SCENARIOS[n] for n in names}, steps=STEPS,
+                         divisor=DIVISOR, seed=SEED, config_text=CONFIG)
+
+
 @pytest.fixture(scope="module")
 def records(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("faults")
-    return run_fault_job(tmp, SCENARIOS, steps=STEPS, divisor=DIVISOR, seed=SEED,
-                         config_text=CONFIG)
+    return _records(tmp_path_factory, [n for n in SCENARIOS if n not in SLOW_SCENARIOS])
+
+
+@pytest.fixture(scope="module")
+def slow_records(tmp_path_factory):
+    return _records(tmp_path_factory, sorted(SLOW_SCENARIOS))
 
 
 def _model_digest(tmp_path_factory, steps):
@@ -65,14 +80,16 @@ def fault_row(name, r):
             f"reply, {link['stale']} stale); wrong writes: {wrong}")
 
 
-@pytest.mark.parametrize("name", list(SCENARIOS))
-def test_a_faulty_line_recovers_or_stops_and_writes_nothing_wrong(name, records,
-                                                                  model_digest):
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow)
+                                  if n in SLOW_SCENARIOS else n for n in SCENARIOS])
+def test_a_faulty_line_recovers_or_stops_and_writes_nothing_wrong(name, model_digest,
+                                                                  request):
     """Recovered: the model's digest, every access answered once; stopped: one line
     that says what was lost. Either way the audit finds the board as the host
     believes it."""
     faults, _, ending = SCENARIOS[name]
-    r = records[name]
+    r = request.getfixturevalue("slow_records" if name in SLOW_SCENARIOS
+                                else "records")[name]
     print(fault_row(name, r))
     assert r["ended"] == ending, r
     assert r["audit"]["ok"], r["audit"]
@@ -115,8 +132,8 @@ PTY_STEPS = 5
 @pytest.fixture(scope="module")
 def pty_board(tmp_path_factory):
     """The pty of a simulated board of the test's agent, the agent's config file, its
-    shapes, and the board's history (:func:`sim.cosim.faults.history`: the board lives
-    from scenario to scenario)."""
+    shapes, the board's history (:func:`sim.cosim.faults.history`: the board lives
+    from scenario to scenario) and its status file."""
     import os
     if not hasattr(os, "openpty"):
         pytest.skip("no pseudo-terminals")
@@ -125,8 +142,10 @@ def pty_board(tmp_path_factory):
     config = tmp / "agent.toml"
     config.write_text(CONFIG)
     shapes = agent_shapes(agent_config(None, config), paper_declaration())
-    with simulated_board(shapes, build_root=tmp / "build", divisor=DIVISOR) as port:
-        yield port, config, shapes, []
+    status = tmp / "board-status.json"
+    with simulated_board(shapes, build_root=tmp / "build", divisor=DIVISOR,
+                         status_file=status) as port:
+        yield port, config, shapes, [], status
 
 
 @pytest.fixture(scope="module")
@@ -134,7 +153,12 @@ def pty_model_digest(tmp_path_factory):
     return _model_digest(tmp_path_factory, PTY_STEPS)
 
 
-@pytest.mark.parametrize("name", list(PTY_SCENARIOS))
+#: Run with ``-m slow`` only (``make test``: the mixed byte faults and the cut).
+SLOW_PTY_SCENARIOS = {"delay", "baud"}
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow)
+                                  if n in SLOW_PTY_SCENARIOS else n for n in PTY_SCENARIOS])
 def test_mba_run_over_a_faulty_socket_recovers_or_stops(name, pty_board, pty_model_digest,
                                                         tmp_path, monkeypatch, capsys):
     """``mba run --backend serial --port socket://...`` through the fault proxy: the
@@ -144,7 +168,7 @@ def test_mba_run_over_a_faulty_socket_recovers_or_stops(name, pty_board, pty_mod
     from hdl.contract.bridge import SerialBus
     from sim.cli import main
     from sim.cosim.faults import FaultProxy, LineFaults, audit, history
-    port, config, shapes, past = pty_board
+    port, config, shapes, past, _ = pty_board
     faults, ratio, ending, timeout = PTY_SCENARIOS[name]
     journal, buses = [], []
 
@@ -189,28 +213,49 @@ def test_mba_run_over_a_faulty_socket_recovers_or_stops(name, pty_board, pty_mod
     assert verdict["ok"], verdict
 
 
-def test_the_simulated_board_runs_the_bridges_timeout(pty_board):
-    """Half a frame, the host quiet, then the rest: the simulated board keeps its clock
-    running while the bridge holds a partial frame, so the bridge's timeout drops it
-    and the rest is skipped up to the next flag: no reply. A good frame after it is
-    answered. (A board that stood still while the UART was quiet would let the two
-    halves make a frame, and answer it.)"""
+def _board_status(path, *, after=0, within_s=300.0):
+    """The simulated board's status once it has waited for the host more than
+    ``after`` times (it writes the file each time it starts to wait)."""
     import time
+    deadline = time.monotonic() + within_s
+    while time.monotonic() < deadline:
+        try:
+            status = json.loads(path.read_text())
+        except FileNotFoundError:
+            status = {"waits": 0}
+        if status["waits"] > after:
+            return status
+        time.sleep(0.05)
+    raise AssertionError(f"the simulated board did not wait for the host in {within_s:g} s")
 
+
+def test_the_simulated_board_runs_the_bridges_timeout(pty_board):
+    """Half a frame, the host quiet until the board waits for it again, then the rest:
+    the simulated board keeps its clock running while the bridge holds a partial frame,
+    so the bridge's timeout drops it (only then is the bridge idle and the board waits)
+    and the rest is skipped up to the next flag. The first reply after it is the reply
+    to the good frame sent next. (A board that stood still while the UART was quiet
+    would never wait again, or would let the two halves make a frame and answer it
+    first.)"""
     import serial
 
-    from hdl.contract.bridge import FrameDecoder, encode_frame, request_payload
-    port = pty_board[0]
+    from hdl.contract.bridge import (FRAME_TIMEOUT_BITS, FrameDecoder, encode_frame,
+                                     request_payload)
+    from sim.cosim.runner import CLOCK_NS
+    port, status_file = pty_board[0], pty_board[4]
     line = encode_frame(request_payload(0x33, [("r", 0xF000)]))
     with serial.serial_for_url(port, timeout=0.5) as s:
         while s.read(4096):
             pass
+        before = _board_status(status_file)
         s.write(line[:4])
-        time.sleep(1.0)
+        dropped = _board_status(status_file, after=before["waits"])
+        bit_ns = DIVISOR * CLOCK_NS
+        assert dropped["sim_ns"] - before["sim_ns"] >= FRAME_TIMEOUT_BITS * bit_ns, \
+            (before, dropped)
         s.write(line[4:])
-        s.timeout = PTY_TIMEOUT_S
-        assert s.read(64) == b""
         s.write(encode_frame(bytes([0x44])))
+        s.timeout = PTY_TIMEOUT_S
         dec, got = FrameDecoder(), []
         while not got:
             byte = s.read(1)
