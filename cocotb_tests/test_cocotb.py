@@ -19,6 +19,10 @@ from sim.cosim import runner
 from hdl.flow.tools import verilator_env
 from sim.cli import main
 
+#: One worker runs this module (pytest-xdist ``--dist loadgroup``): its module
+#: fixtures (simulator builds, a simulated board) are set up once.
+pytestmark = pytest.mark.xdist_group("cocotb")
+
 HERE = Path(__file__).resolve().parent
 SHAPES = {
     "N16-n2-W8-L1": DecoderParams(neurons=16, dims=2, width=8, lanes=1),
@@ -34,14 +38,13 @@ CI_VERILATOR_SHAPE = "N16-n2-W8-L1"
 
 
 def builds():
-    """(shape, simulator) pairs, each a group of its own for pytest-xdist (``--dist
-    loadgroup``: one worker builds it once)."""
+    """(shape, simulator) pairs: the builds, one a module-scoped fixture value each."""
     want = os.environ.get("SIM", "icarus")
     sims = list(runner.SIMULATORS) if want == "all" else [want]
     out = []
     for sim in sims:
         for shape in SHAPES:
-            marks = [pytest.mark.xdist_group(f"cocotb-{shape}-{sim}")]
+            marks = []
             if sim == "verilator" and verilator_env() is None:
                 marks.append(pytest.mark.skip(reason="the verilator wheel is not installed"))
             if sim == "verilator" and shape != CI_VERILATOR_SHAPE:

@@ -62,7 +62,9 @@ def test_the_file_computes_what_the_python_five_did():
 TWO_ROOMS_SHA256 = "58d4e4a1e0762a42ed3632a39a40ba5eae8b36da8a00d5a9617e8d2941674c84"
 
 
-@pytest.mark.parametrize("agent", [None, "mba", "firmware/agents/mba.toml"])
+@pytest.mark.parametrize("agent", [None, pytest.param("mba", marks=pytest.mark.slow),
+                                   pytest.param("firmware/agents/mba.toml",
+                                                marks=pytest.mark.slow)])
 def test_the_two_room_run_from_the_file_has_the_digest_of_before(tmp_path, agent):
     """``make run``'s job on the model: 30 episodes of two_rooms (seed 1), then the run;
     the digest of sessions 5-6 (docs/results.md), from the built-in file or named."""

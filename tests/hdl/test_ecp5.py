@@ -50,7 +50,8 @@ def test_the_ulx3s_plan_reads_the_verilog_and_pins_the_board(tmp_path):
     assert 'FREQUENCY PORT "clk25_0__io" 25000000' in lpf
     assert 'LOCATE COMP "button_fire_0__io" SITE "R1";' in lpf
     verilog = (tmp_path / "mba_top.v").read_text()
-    assert "EHXPLLL" in verilog and "CLKOP_DIV(32'd6)" in verilog
+    # the default clock, 90 MHz: 25 / 5 * 18, a 630 MHz VCO
+    assert "EHXPLLL" in verilog and "CLKI_DIV(32'd5)" in verilog and "CLKOP_DIV(32'd7)" in verilog
     script = (tmp_path / "build_mba_top.sh").read_text()
     assert ("--placer-heap-timingweight 40 --seed 1 --report mba_top.report.json" in script
             and "--85k" in script)
@@ -59,7 +60,7 @@ def test_the_ulx3s_plan_reads_the_verilog_and_pins_the_board(tmp_path):
 def test_a_small_coprocessor_builds_to_a_bitstream_that_meets_the_pll_clock(tmp_path, capsys):
     out = tmp_path / "board"
     assert main(["build", "--platform", "ulx3s", "--out", str(out), "--decoders", "2",
-                 *SMALL]) == 0
+                 "--clock-mhz", "100", *SMALL]) == 0
     said = capsys.readouterr().out
     assert "Fmax" in said and "program.sh" in said
     bit = (out / "mba_top.bit").read_bytes()
@@ -91,6 +92,7 @@ def test_a_small_coprocessor_builds_to_a_bitstream_that_meets_the_pll_clock(tmp_
         foreign.unlink()
 
 
+@pytest.mark.slow
 def test_synth_on_the_ulx3s_places_and_routes_with_the_xc2v_reports_fields(tmp_path, capsys):
     out = tmp_path / "pnr.json"
     assert main(["synth", "--platform", "ulx3s", *SMALL, "--json", str(out)]) == 0

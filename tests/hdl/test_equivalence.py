@@ -27,7 +27,8 @@ DESIGNS = {
 }
 
 
-@pytest.mark.parametrize("design", list(DESIGNS))
+@pytest.mark.parametrize("design", [pytest.param(d, marks=pytest.mark.slow)
+                                    if d.startswith("coprocessor") else d for d in DESIGNS])
 def test_proven_rewrite_is_equivalent(design, tmp_path):
     text, top = DESIGNS[design]()
     gate = simulation_verilog(text, "proven")

@@ -90,7 +90,8 @@ def test_a_write_refused_while_busy_changes_nothing(mode, depth, tmp_path):
     assert "DONE (PASS" in summary
 
 
-@pytest.mark.parametrize("mode,depth", [("bmc", 24), ("cover", 18)])
+@pytest.mark.parametrize("mode,depth", [("bmc", 24),
+                                        pytest.param("cover", 18, marks=pytest.mark.slow)])
 def test_a_reset_from_any_state_leaves_the_reset_values(mode, depth, tmp_path):
     """Reset free (the first cycle, then at will): after it, until the first write or
     start, every register reads the golden model's reset value. Depth 24 (~12 s with
@@ -113,7 +114,7 @@ TINY_L2 = DecoderParams(neurons=4, dims=1, width=4, lanes=2, centre_frac=0)
 
 @pytest.mark.parametrize("params,mode,depth", [
     (TINY, "bmc", 16), pytest.param(TINY, "cover", 34, marks=pytest.mark.slow),
-    (TINY_L2, "bmc", 11)])
+    pytest.param(TINY_L2, "bmc", 11, marks=pytest.mark.slow)])
 def test_a_read_that_collides_with_a_write_is_never_used(params, mode, depth, tmp_path):
     """What makes ``no_rw_check`` on the table's banks sound (hdl/rtl/memory.py): a decoder
     whose colliding reads return arbitrary values answers as one whose reads do not."""

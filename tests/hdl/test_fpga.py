@@ -113,7 +113,7 @@ SHAPES = [PA, PB, PA, PA, PB]
 LEARN = [LA, LB, LB, LA, LA]
 
 
-@pytest.mark.parametrize("shared", [True, False])
+@pytest.mark.parametrize("shared", [True, pytest.param(False, marks=pytest.mark.slow)])
 def test_decoders_sharing_engines_match_golden_models(shared):
     """Five decoders of two shapes: with shared_engine, decoders 0, 2, 3 share one
     engine and 1, 4 another. Each decoder against its golden model decode by decode,

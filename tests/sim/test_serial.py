@@ -14,6 +14,10 @@ from sim.cosim.board import simulated_board
 from sim.loop import agent_shapes
 from sim.run import run
 
+#: One worker runs this module (pytest-xdist ``--dist loadgroup``): its module
+#: fixtures (simulator builds, a simulated board) are set up once.
+pytestmark = pytest.mark.xdist_group("serial")
+
 SEED, STEPS, DIVISOR = 3, 30, 8
 #: Bytes of a command and its reply on the line: a read is 3 + 5, a write 7 + 1.
 LINE_BYTES = 8

@@ -18,6 +18,10 @@ from sim.loop import agent_config, agent_shapes
 from sim.run import run
 from tests.support.terminal import terminal_lines
 
+#: One worker runs this module (pytest-xdist ``--dist loadgroup``): its module
+#: fixtures (simulator builds, a simulated board) are set up once.
+pytestmark = pytest.mark.xdist_group("serial_faults")
+
 SEED, STEPS, DIVISOR = 3, 6, 4
 #: Decoders of 8 neurons: the audit reads every table word over the line.
 CONFIG = "[learning]\nneurons = 8\n"
