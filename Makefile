@@ -34,15 +34,16 @@ run: install
 	test -f $(CKPT) || $(BIN)/mba train --scenario two_rooms --episodes 30 --seed 1 --out $(CKPT)
 	$(BIN)/mba run --scenario two_rooms --backend icarus --checkpoint $(CKPT) --out $(OUT)
 
-# The import-linter contracts of pyproject.toml (the layers) and ruff first, then every suite.
+# The import-linter contracts of pyproject.toml (the layers) and ruff first, then every suite
+# (a test file on one worker: its module fixtures, builds and boards, are set up once).
 test: install
 	$(BIN)/lint-imports --no-logo --no-cache
 	$(BIN)/ruff check --quiet .
-	SIM=$(SIM) $(BIN)/python -m pytest -q -n 2 --dist loadgroup
+	SIM=$(SIM) $(BIN)/python -m pytest -q -n 2 --dist loadfile
 
 # The tests marked slow (README.md): the deep checks and the rest of the matrix.
 test-slow: install
-	SIM=$(SIM) $(BIN)/python -m pytest -q -n 2 --dist loadgroup -m slow
+	SIM=$(SIM) $(BIN)/python -m pytest -q -n 2 --dist loadfile -m slow
 
 # The documentation site (mkdocs.yml) into site/, strictly: a broken link, anchor or
 # API reference fails it (not --quiet, which hides the warnings from the strict count).

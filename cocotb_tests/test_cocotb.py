@@ -19,10 +19,6 @@ from sim.cosim import runner
 from hdl.flow.tools import verilator_env
 from sim.cli import main
 
-#: One worker runs this module (pytest-xdist ``--dist loadgroup``): its module
-#: fixtures (simulator builds, a simulated board) are set up once.
-pytestmark = pytest.mark.xdist_group("cocotb")
-
 HERE = Path(__file__).resolve().parent
 SHAPES = {
     "N16-n2-W8-L1": DecoderParams(neurons=16, dims=2, width=8, lanes=1),

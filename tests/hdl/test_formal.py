@@ -125,7 +125,8 @@ def test_a_read_that_collides_with_a_write_is_never_used(params, mode, depth, tm
         assert summary.count("reached cover statement") == 3
 
 
-@pytest.mark.parametrize("mode,depth", [("bmc", 12), ("cover", 10)])
+@pytest.mark.parametrize("mode,depth", [("bmc", 12),
+                                        pytest.param("cover", 10, marks=pytest.mark.slow)])
 def test_the_shared_engines_gated_reads_after_a_collision_are_never_used(mode, depth,
                                                                           tmp_path):
     """The same for the coprocessor's decoders, which share an engine and read through
@@ -161,7 +162,8 @@ def test_a_glitch_shorter_than_half_a_bit_is_no_byte(mode, depth, tmp_path):
         assert summary.count("reached cover statement") == 1
 
 
-@pytest.mark.parametrize("mode,depth", [("bmc", 90), ("cover", 44)])
+@pytest.mark.parametrize("mode,depth", [pytest.param("bmc", 90, marks=pytest.mark.slow),
+                                        ("cover", 44)])
 def test_the_uart_receives_what_the_transmitter_sends(mode, depth, tmp_path):
     """Bounded: 90 cycles from reset, two frames back to back (~35 s); the cover at
     step 42."""

@@ -420,6 +420,7 @@ def test_the_lut_level_counter():
         lut_levels(loop, "top")
 
 
+@pytest.mark.slow
 def test_the_default_coprocessor_against_the_goal(tmp_path):
     """One synthesis of the default coprocessor (five decoders, N = 128, n = 2)."""
     rep = synthesise(coprocessor_verilog(), "mba_coprocessor")

@@ -29,9 +29,9 @@ def make(params, learning=None):
     return ls
 
 
-#: Run with ``-m slow`` only: eight lanes (the cocotb suites run an eight-lane shape in
-#: ``make test``).
-SLOW_SHAPES = {"N64-n2-W8-L8"}
+#: Run with ``-m slow`` only (the cocotb suites run an eight-lane and a four-lane shape
+#: in ``make test``).
+SLOW_SHAPES = {"N64-n2-W8-L8", "N32-n3-W6-L4"}
 
 
 @pytest.fixture(params=[pytest.param(k, marks=pytest.mark.slow) if k in SLOW_SHAPES else k

@@ -14,6 +14,7 @@ The numbers each seed gave are printed (``pytest -s``) and recorded in docs/firm
 """
 
 import numpy as np
+import pytest
 from firmware.config import AgentConfig
 from sim.world import World, load_scenario, make_scenario
 from sim.cosim.backends import make_agent
@@ -146,6 +147,7 @@ def test_safety_ensurance_reaches_a_goal_behind_an_obstacle():
     at_least_4_of_5(out)
 
 
+@pytest.mark.slow
 def test_safety_ensurance_two_rooms_after_training():
     """Fig. 8(d): the two-room map after 30 training episodes (~25 s for five seeds)."""
     out = []

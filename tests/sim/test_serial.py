@@ -14,10 +14,6 @@ from sim.cosim.board import simulated_board
 from sim.loop import agent_shapes
 from sim.run import run
 
-#: One worker runs this module (pytest-xdist ``--dist loadgroup``): its module
-#: fixtures (simulator builds, a simulated board) are set up once.
-pytestmark = pytest.mark.xdist_group("serial")
-
 SEED, STEPS, DIVISOR = 3, 30, 8
 #: Bytes of a command and its reply on the line: a read is 3 + 5, a write 7 + 1.
 LINE_BYTES = 8
@@ -65,6 +61,7 @@ def _serial_run(port, out, *extra):
                  "--seed", str(SEED), "--out", str(out), *extra])
 
 
+@pytest.mark.slow
 def test_mba_run_over_a_serial_port_is_the_model_run(board, tmp_path, capsys):
     """Twice on the same board, which nobody resets between runs: each run sets up what
     it uses, so both give the model's run."""

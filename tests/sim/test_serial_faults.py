@@ -18,10 +18,6 @@ from sim.loop import agent_config, agent_shapes
 from sim.run import run
 from tests.support.terminal import terminal_lines
 
-#: One worker runs this module (pytest-xdist ``--dist loadgroup``): its module
-#: fixtures (simulator builds, a simulated board) are set up once.
-pytestmark = pytest.mark.xdist_group("serial_faults")
-
 SEED, STEPS, DIVISOR = 3, 6, 4
 #: Decoders of 8 neurons: the audit reads every table word over the line.
 CONFIG = "[learning]\nneurons = 8\n"
@@ -38,9 +34,9 @@ SCENARIOS = {
 }
 
 
-#: Scenarios run with ``-m slow`` only (``make test`` runs a byte fault, a held reply,
-#: the baud mismatch and the cut: each way a run ends); each runs alone on a board.
-SLOW_SCENARIOS = {"drop", "dup", "insert", "baud_2.5%"}
+#: Scenarios run with ``-m slow`` only (``make test`` runs a byte fault, which recovers,
+#: and the cut, which stops).
+SLOW_SCENARIOS = {"drop", "dup", "insert", "delay", "baud_2.5%", "baud_25%"}
 
 
 def _records(tmp_path_factory, names):
@@ -108,12 +104,16 @@ def test_a_faulty_line_recovers_or_stops_and_writes_nothing_wrong(name, model_di
         assert r["faults_done"]["delayed"] >= 1 and r["link"]["stale"] >= 1, r
 
 
-def test_the_stopped_runs_say_what_was_lost(records):
-    assert "no MBA coprocessor answers" in records["baud_25%"]["error"]
-    assert "no good reply during frame 0 (the session's opening frame) in 8 tries" in \
-        records["baud_25%"]["error"]
+def test_the_cut_line_says_what_was_lost(records):
     cut = records["cut"]["error"]
     assert "the serial line failed during frame" in cut and "the line was cut" in cut, cut
+
+
+@pytest.mark.slow
+def test_the_baud_mismatch_says_nothing_answers(slow_records):
+    error = slow_records["baud_25%"]["error"]
+    assert "no MBA coprocessor answers" in error
+    assert "no good reply during frame 0 (the session's opening frame) in 8 tries" in error
 
 
 # ------------------------------------------------------------------ the pty board
@@ -157,8 +157,8 @@ def pty_model_digest(tmp_path_factory):
     return _model_digest(tmp_path_factory, PTY_STEPS)
 
 
-#: Run with ``-m slow`` only (``make test``: the mixed byte faults and the cut).
-SLOW_PTY_SCENARIOS = {"delay", "baud"}
+#: Run with ``-m slow`` only (``make test``: the mixed byte faults).
+SLOW_PTY_SCENARIOS = {"delay", "baud", "cut"}
 
 
 @pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow)

@@ -260,6 +260,7 @@ def test_a_rerun_skips_complete_runs_and_another_sweep_is_refused(small_sweep, c
     assert (foreign / "notes.txt").read_text() == "mine"
 
 
+@pytest.mark.slow
 def test_records_do_not_depend_on_workers_or_order(small_sweep, tmp_path):
     """One worker (so another order of completion, and every run on one process) against
     two: the same bytes."""
@@ -325,6 +326,7 @@ def test_on_a_running_scheduler(tmp_path):
     assert len(read_csv(tmp_path / "out" / "runs.csv")) == 2 * 2
 
 
+@pytest.mark.slow
 def test_an_unreachable_scheduler_is_one_error(tmp_path, capsys):
     path = write(tmp_path, SMALL)
     assert main(["sweep", str(path), "--out", str(tmp_path / "out"), "--scheduler",
@@ -407,6 +409,7 @@ def dying_evaluate(run, *args, **kwargs):
     return evaluate_run(run, *args, **kwargs)
 
 
+@pytest.mark.slow
 def test_a_dying_worker_loses_only_its_run(tmp_path):
     import cloudpickle
     import dask
@@ -429,6 +432,7 @@ def test_a_dying_worker_loses_only_its_run(tmp_path):
     assert not (tmp_path / "out" / res.failed[0] / "failed.json").exists()
 
 
+@pytest.mark.slow
 def test_interrupted_sweep_resumes_without_redoing_runs(tmp_path):
     """Ctrl-C in the middle, then the same command: every run done once."""
     text = SMALL.replace("seeds = 3", "seeds = 6")
