@@ -74,7 +74,7 @@ def build_bitstream(platform_name, out_dir, *, decoders=None, learning=None,
                ECPPACK=tool_command("yowasp-ecppack"))
     freq = design_clock_hz(get_platform(platform_name), clock_hz) / 1e6
     proc = run_tool(["sh", f"build_{name}.sh"], out, f"the {platform_name} build", env=env,
-                    tail=2, check=False)
+                    check=False)
     if proc.returncode:
         _timing_failure(out / f"{name}.tim", platform_name, freq, seed)
         raise tool_failure(proc, f"the {platform_name} build", tail=2)

@@ -404,16 +404,14 @@ def _build(args, agent):
 def _clock_hz(args):
     """``--clock-mhz`` in Hz (None when not given); MbaError for a clock the PLL cannot
     make, or on a platform without one."""
-    from ..rtl.board import design_clock_hz, pll_dividers
+    from ..rtl.board import design_clock_hz
     from .platforms import get_platform
     if args.clock_mhz is None:
         return None
     if not 1 <= args.clock_mhz <= 400:
         raise MbaError(f"--clock-mhz must be 1..400 (MHz), not {args.clock_mhz:g}")
     hz = round(args.clock_mhz * 1e6)
-    platform = get_platform(args.platform)
-    design_clock_hz(platform, hz)
-    pll_dividers(int(platform.default_clk_frequency), hz)
+    design_clock_hz(get_platform(args.platform), hz)
     return hz
 
 

@@ -180,9 +180,12 @@ class ECP5ClockReset(Elaboratable):
 def design_clock_hz(platform, clock_hz=None):
     """The board top's design clock on ``platform``, Hz: ``clock_hz`` or
     :data:`~hdl.contract.bridge.ECP5_CLOCK_HZ` from the PLL of an ECP5 board (one
-    without a reset pin); the oscillator's on the others, which take no other."""
+    without a reset pin), MbaError if the PLL cannot make it; the oscillator's on the
+    others, which take no other."""
     if platform.default_rst is None:
-        return clock_hz or ECP5_CLOCK_HZ
+        hz = clock_hz or ECP5_CLOCK_HZ
+        pll_dividers(int(platform.default_clk_frequency), hz)
+        return hz
     if clock_hz not in (None, int(platform.default_clk_frequency)):
         raise MbaError(f"platform {type(platform).__name__} runs on its "
                        f"{platform.default_clk_frequency / 1e6:g} MHz oscillator: a PLL "
