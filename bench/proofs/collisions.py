@@ -1,11 +1,13 @@
-"""Deeper bounded checks of the table's collisions than ``make test`` affords
-(``hdl.formal.CollisionProperties`` / ``CoprocessorCollisionProperties``, with
-boolector): prints the depth, the time and SymbiYosys's verdict.
+"""The neuron table's collision property (``hdl.formal.CollisionProperties`` /
+``CoprocessorCollisionProperties``: no bank port loads the word of an address written
+in its read's cycle) proven by k-induction on a shape the flow builds; prints the
+shape, the time and SymbiYosys's verdict.
 
-    .venv/bin/python bench/proofs/collisions.py --depth 16 [--lanes 1] [--neurons 2]
-        [--coprocessor] [--cover]
+    .venv/bin/python bench/proofs/collisions.py [--neurons 128] [--lanes 4] [--coprocessor]
 
-Figures: docs/verification.md ("A read that collides with a write is never used").
+Without --neurons/--lanes the default decoder (or, with --coprocessor, the default
+five-decoder coprocessor, the board's). Figures: docs/verification.md ("No read that
+collides with a write reaches a result").
 """
 
 import argparse
@@ -20,26 +22,29 @@ from hdl.formal import CollisionProperties, CoprocessorCollisionProperties, chec
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--depth", type=int, default=16)
-    ap.add_argument("--neurons", type=int, default=2)
-    ap.add_argument("--lanes", type=int, default=1)
+    ap.add_argument("--neurons", type=int, help="N (default: the default decoder's)")
+    ap.add_argument("--lanes", type=int, help="L (default: the default decoder's)")
     ap.add_argument("--coprocessor", action="store_true",
-                    help="two decoders sharing an engine behind the AXI4-Lite slave")
-    ap.add_argument("--cover", action="store_true", help="the covers (deep ones included)")
+                    help="the coprocessor: five decoders of the shape (default: the "
+                         "default coprocessor)")
     args = ap.parse_args(argv)
-    p = DecoderParams(neurons=args.neurons, dims=1, width=4, lanes=args.lanes, centre_frac=0)
-    harness = (CoprocessorCollisionProperties(p) if args.coprocessor
-               else CollisionProperties(p, deep_covers=args.cover))
-    mode = "cover" if args.cover else "bmc"
+    shaped = args.neurons is not None or args.lanes is not None
+    given = {k: v for k, v in (("neurons", args.neurons), ("lanes", args.lanes)) if v}
+    p = DecoderParams(**given)
+    if args.coprocessor:
+        harness = CoprocessorCollisionProperties([p] * 5 if shaped else None)
+    else:
+        harness = CollisionProperties(p)
+    what = (f"{type(harness).__name__} "
+            + (f"N={p.neurons} L={p.lanes}" if shaped or not args.coprocessor else "default"))
     t = time.time()
     with tempfile.TemporaryDirectory(prefix="mba-collisions-") as wd:
         try:
-            summary = check(harness, mode, depth=args.depth, workdir=wd, solver="boolector")
+            summary = check(harness, "prove", depth=2, workdir=wd, solver="boolector")
             verdict = "PASS"
         except MbaError as exc:
             summary, verdict = str(exc), "FAIL"
-    print(f"{type(harness).__name__} N={args.neurons} L={args.lanes} {mode} depth "
-          f"{args.depth}: {verdict} in {time.time() - t:.0f} s")
+    print(f"{what}: k-induction depth 2: {verdict} in {time.time() - t:.0f} s")
     print(summary)
     return 0 if verdict == "PASS" else 1
 

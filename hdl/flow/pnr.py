@@ -82,12 +82,14 @@ def tool_versions():
     return out
 
 
-def synth_ecp5(verilog_text, top, wd):
+def synth_ecp5(verilog_text, top, wd, *, verilog=False):
     """yosys's ``synth_ecp5`` of ``verilog_text`` in the directory ``wd``: leaves
-    ``design.v``, the mapped ``netlist.json`` and the cell counts ``stat.json``."""
+    ``design.v``, the mapped ``netlist.json`` and the cell counts ``stat.json`` (with
+    ``verilog``, also the netlist as Verilog, ``netlist.v``)."""
     (Path(wd) / "design.v").write_text(verilog_text)
+    also = "; write_verilog -noattr netlist.v" if verilog else ""
     run_yosys(f"read_verilog design.v; synth_ecp5 -top {top} -json netlist.json; "
-              "tee -q -o stat.json stat -json", wd)
+              f"tee -q -o stat.json stat -json{also}", wd)
 
 
 def nextpnr_command(freq_mhz, seed, *, placer_opts=PLACER_OPTS):

@@ -1,6 +1,8 @@
-"""The neuron table's read-write collisions never reach a result: two copies side by
-side, the second's reads after a collision arbitrary (:class:`CollisionProperties`,
-:class:`CoprocessorCollisionProperties`)."""
+"""No read-write collision of the neuron table reaches a result: no port of a bank ever
+loads the word of an address that either port writes in its read's cycle
+(:class:`CollisionProperties` for a decoder, :class:`CoprocessorCollisionProperties`
+for the coprocessor and its shared engines), so ``no_rw_check`` on the banks is sound
+whatever a block RAM returns on a collision."""
 
 from amaranth import *
 from amaranth.hdl import Assert, Assume, Cover
@@ -15,113 +17,90 @@ from .harness import collided_in_decode, ever, free_requester, held_until_ready
 __all__ = ["CollisionProperties", "CoprocessorCollisionProperties"]
 
 
+def _no_collision_loaded(m, probe):
+    """Assert, in every cycle from any state, that no bank port's output register loads
+    a collided word (``probe`` bit 0, :class:`~hdl.rtl.memory.NeuronMemory`)."""
+    m.d.comb += Assert(~probe[0])
+
+
 class CollisionProperties(wiring.Component):
-    """The neuron table's read-write collisions never matter, so ``no_rw_check`` on its
-    banks (:mod:`~.memory`) is sound: two decoders (:class:`~.decoder.DecoderCore`, a
-    small shape) side by side, driven alike by one free requester and one free
-    ``start`` (not during a request); in the second, every read that follows a
-    collision (its address written by either port in the read's cycle) returns an
-    arbitrary value, chosen anew by the solver each time.
+    """A decoder (:class:`~hdl.rtl.decoder.DecoderCore`, any shape, the default one
+    included) behind a free requester, ``start`` free (not during a request, as in the
+    coprocessor).
 
-    Asserted: after reset, at every cycle the two answer the bus alike (ack, data,
-    err) and agree on BUSY and irq. So whatever a block RAM returns on a collision
-    (old data, new data, garbage), no register, result or table word a firmware can
-    read differs.
-
-    Covered: an arbitrary read value during a decode (the first after the clear that
-    follows reset), then a read of STATUS after it ended; one while idle after a table
-    commit, then a read; so that collisions do happen within the depth and the
-    property is not vacuous. With ``deep_covers``, also one in a decode that updated a
-    neuron (the second decode: depth 34 with boolector, ``docs/verification.md``).
+    Asserted: in every cycle, no bank port loads the word of an address that either
+    port writes in that cycle (it loads zero instead, the output reset). With
+    ``covers``: such a read zeroed during a decode (the first after the clear that
+    follows reset) and then a read of STATUS that shows it ended; one while idle after
+    a table commit, then a read; so collisions do happen and the gate is not idle.
     """
 
-    def __init__(self, params, *, deep_covers=False):
+    def __init__(self, params, *, covers=False):
         self.params = params
-        self.deep_covers = deep_covers
+        self.covers = covers
         super().__init__({})
 
     def elaborate(self, platform):
         m = Module()
-        probe = Signal()
-        m.submodules.a = a = DecoderCore(self.params)
-        m.submodules.b = b = DecoderCore(self.params, collision_probe=probe)
+        probe = Signal(2)
+        m.submodules.dut = dut = DecoderCore(self.params, collision_probe=probe)
         rst = ResetSignal()
         m.d.comb += Assume(rst == Initial())
-        req, held = free_requester(m, a.bus.ack)
-        for n, v in req.items():
-            m.d.comb += [getattr(a.bus, n).eq(v), getattr(b.bus, n).eq(v)]
+        req, _ = free_requester(m, dut.bus.ack)
+        m.d.comb += [getattr(dut.bus, n).eq(v) for n, v in req.items()]
         start = AnySeq(1)
-        m.d.comb += [a.start.eq(start), b.start.eq(start)]
-        # start is not raised during a request, as in the coprocessor, where START is a
-        # request of its own (DecoderState's contract; else a table commit could store
-        # into a decode)
-        m.d.comb += Assume(~(start & a.bus.valid))
-        with m.If(~rst):
-            m.d.comb += Assert((a.bus.ack == b.bus.ack) & (a.bus.rdata == b.bus.rdata)
-                               & (a.bus.err == b.bus.err) & (a.busy == b.busy)
-                               & (a.irq == b.irq))
-        # covers: a collision while busy after the clear that follows reset (a decode),
-        # one while idle after a TABLE_CTRL write (the commit's store); each followed by
-        # a read the two answer alike
-        rm = register_map(self.params)
-        status = rm["STATUS"]
-        in_decode = collided_in_decode(m, probe, a.busy)
-        table_ctrl = rm["TABLE_CTRL"].offset
-        committed = ever(m, ~rst & a.bus.ack & a.bus.write & ~a.bus.err
-                          & (a.bus.addr == table_ctrl), "committed")
-        idle = ever(m, ~rst & probe & ~a.busy & committed, "idle")
-        read = ~rst & a.bus.ack & ~a.bus.write & ~a.bus.err
-        done, created = (a.bus.rdata[status.field(f).lsb] for f in ("DONE", "CREATED"))
-        ended = read & (a.bus.addr == status.offset) & done
-        m.d.comb += [Cover(in_decode & ended), Cover(idle & read)]
-        if self.deep_covers:
-            m.d.comb += Cover(in_decode & ended & ~created)
+        m.d.comb += [dut.start.eq(start), Assume(~(start & dut.bus.valid))]
+        _no_collision_loaded(m, probe)
+        if self.covers:
+            rm = register_map(self.params)
+            status = rm["STATUS"]
+            zeroed = probe[1]
+            in_decode = collided_in_decode(m, zeroed, dut.busy)
+            read = ~rst & dut.bus.ack & ~dut.bus.write & ~dut.bus.err
+            ended = (read & (dut.bus.addr == status.offset)
+                     & dut.bus.rdata[status.field("DONE").lsb])
+            table_ctrl = rm["TABLE_CTRL"].offset
+            committed = ever(m, ~rst & dut.bus.ack & dut.bus.write & ~dut.bus.err
+                             & (dut.bus.addr == table_ctrl), "committed")
+            idle = ever(m, ~rst & zeroed & ~dut.busy & committed, "idle")
+            m.d.comb += [Cover(in_decode & ended), Cover(idle & read)]
         return m
 
 
 class CoprocessorCollisionProperties(wiring.Component):
-    """:class:`CollisionProperties` for the coprocessor's shared engine, whose decoders
-    read the table through the gated port (the block RAM's output reset,
-    :class:`~.memory.NeuronMemory` ``read_gate``): two coprocessors of ``count``
-    decoders of one shape side by side behind one free AXI4-Lite manager (each VALID
-    held with its payload until READY), in the second every read that follows a
-    collision arbitrary.
+    """:class:`CollisionProperties` for the coprocessor (``decoders``: its shapes, the
+    default five when omitted), whose decoders of one shape share an engine and read
+    the table through the gated port (:class:`~hdl.rtl.memory.NeuronMemory`
+    ``read_gate``), behind a free AXI4-Lite manager (each VALID held with its payload
+    until READY).
 
-    Asserted: after reset the two drive every AXI4-Lite output, irq, irqs and busy
-    alike. Covered: an arbitrary read value while a decoder is busy after the clear,
-    then a read response.
+    Asserted: in every cycle, no bank port of any decoder loads a collided word. With
+    ``covers``: a read zeroed while a decoder is busy after the clear, then a read
+    response.
     """
 
-    def __init__(self, params, *, count=2):
-        self.params = params
-        self.count = count
+    def __init__(self, decoders=None, *, covers=False):
+        self.decoders = decoders
+        self.covers = covers
         super().__init__({})
 
     def elaborate(self, platform):
         m = Module()
-        probe = Signal()
-        shapes = [self.params] * self.count
-        m.submodules.a = a = Coprocessor(decoders=shapes)
-        m.submodules.b = b = Coprocessor(decoders=shapes, collision_probe=probe)
-        rst = ResetSignal()
-        m.d.comb += Assume(rst == Initial())
-        for (_, member, va), (_, _, vb) in zip(a.s_axil.signature.flatten(a.s_axil),
-                                               b.s_axil.signature.flatten(b.s_axil)):
-            if member.flow == wiring.In:        # the manager's: free, the same to both
-                x = AnySeq(Shape.cast(va.shape()))
-                m.d.comb += [va.eq(x), vb.eq(x)]
-            else:
-                with m.If(~rst):
-                    m.d.comb += Assert(Value.cast(va) == Value.cast(vb))
-        axi = a.s_axil
+        probe = Signal(2)
+        m.submodules.dut = dut = Coprocessor(decoders=self.decoders, collision_probe=probe)
+        m.d.comb += Assume(ResetSignal() == Initial())
+        for _, member, value in dut.s_axil.signature.flatten(dut.s_axil):
+            if member.flow == wiring.In:        # the manager's: free
+                m.d.comb += value.eq(AnySeq(Shape.cast(value.shape())))
+        axi = dut.s_axil
         for waiting, steady in (
                 held_until_ready(m, axi.awvalid, axi.awready, [axi.awaddr], "aw"),
                 held_until_ready(m, axi.wvalid, axi.wready, [axi.wdata, axi.wstrb], "w"),
                 held_until_ready(m, axi.arvalid, axi.arready, [axi.araddr], "ar")):
-            with m.If(~rst & waiting):
+            with m.If(~ResetSignal() & waiting):
                 m.d.comb += Assume(steady)
-        with m.If(~rst):
-            m.d.comb += Assert((a.irq == b.irq) & (a.irqs == b.irqs) & (a.busy == b.busy))
-        in_decode = collided_in_decode(m, probe, a.busy)
-        m.d.comb += Cover(in_decode & axi.rvalid & axi.rready & ~a.busy)
+        _no_collision_loaded(m, probe)
+        if self.covers:
+            in_decode = collided_in_decode(m, probe[1], dut.busy)
+            m.d.comb += Cover(in_decode & axi.rvalid & axi.rready & ~dut.busy)
         return m

@@ -69,7 +69,7 @@ class Coprocessor(wiring.Component):
         One entry per decoder (1 to 15); five default decoders when omitted.
     learning : LearningParams or sequence of LearningParams, optional
         Reset values of the learning registers, for all decoders or one per decoder.
-    collision_probe : Signal(1), optional
+    collision_probe : Signal(2), optional
         Formal harnesses only (:class:`~.memory.NeuronMemory`): every decoder's.
     shared_engine : bool
         One decode engine per shape, shared by the decoders of that shape (default),
@@ -126,7 +126,7 @@ class Coprocessor(wiring.Component):
         m = Module()
         K = len(self.decoders)
         # formal harnesses only: one collision probe per decoder, ORed into ours
-        probes = [Signal(name=f"decoder{k}_collision") if self.collision_probe is not None
+        probes = [Signal(2, name=f"decoder{k}_collision") if self.collision_probe is not None
                   else None for k in range(K)]
         m.submodules.axi = axi = AxiLiteSlave(addr_width=COPRO_ADDR_WIDTH)
         wiring.connect(m, wiring.flipped(self.s_axil), axi.axi)
@@ -213,5 +213,6 @@ class Coprocessor(wiring.Component):
             rdata = rdata | c.bus.rdata
         m.d.comb += bus.rdata.eq(rdata)
         if self.collision_probe is not None:
-            m.d.comb += self.collision_probe.eq(Cat(probes).any())
+            m.d.comb += self.collision_probe.eq(
+                Cat(Cat(q[i] for q in probes).any() for i in range(2)))
         return m

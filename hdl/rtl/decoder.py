@@ -73,7 +73,7 @@ class DecoderCore(wiring.Component):
     ----------
     params : DecoderParams
     learning : LearningParams, optional
-    collision_probe : Signal(1), optional
+    collision_probe : Signal(2), optional
         Formal harnesses only (:class:`~.memory.NeuronMemory`).
 
     Attributes

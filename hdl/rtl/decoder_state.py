@@ -73,7 +73,7 @@ class DecoderState(wiring.Component):
     learning : LearningParams, optional
     shared : bool
         The engine serves other decoders too (see the module's docstring).
-    collision_probe : Signal(1), optional
+    collision_probe : Signal(2), optional
         Formal harnesses only (:class:`~.memory.NeuronMemory`).
 
     Attributes
@@ -221,6 +221,7 @@ class DecoderState(wiring.Component):
                 mem.rd_addr[l].eq(Mux(mine, eng.rd_addr[l], table.rd_row)),
                 mem.wr_addr[l].eq(Mux(mine, eng.wr_addr[l], table.wr_row)),
                 mem.wr_data[l].eq(eng.wr_data[l]), mem.wr_en[l].eq(eng.wr_en[l] & mine),
+                mem.wr_at_rd[l].eq(eng.wr_at_rd[l] & mine),
                 mem.a_wr_data[l].eq(table.word), mem.a_wr_en[l].eq(table.a_wr_en[l]),
                 eng.rd_data[l].eq(mem.rd_data[l]), table.load_data[l].eq(mem.b_rd_data[l]),
             ]

@@ -1,17 +1,22 @@
 """Memory unit (Fig. 4): the neuron table in L banks of synchronous-read memory.
 
 Neuron j lives in bank j mod L at address j div L. Each bank is an
-``amaranth.lib.memory.Memory`` with two synchronous read/write port pairs (a read port
-and a write port on one address), so synthesis maps it to dual-port block RAM
-(RAMB16_S36_S36 on Virtex-II, DP16KD on ECP5).
+``amaranth.lib.memory.Memory`` with two read/write port pairs (a read port and a write
+port on one address), so synthesis maps it to dual-port block RAM (RAMB16_S36_S36 on
+Virtex-II, DP16KD on ECP5).
 
-Collisions: the banks carry yosys's ``no_rw_check``: a read of an address that either
-port writes in the same cycle may return anything. Block RAMs differ there (the ECP5's
-DP16KD leaves a cross-port collision undefined, so without the attribute yosys finds
-no mapping for Amaranth's read-old-data ports); the decoder never uses such a read,
-which :class:`hdl.formal.collisions.CollisionProperties` checks to a bounded depth by
-running the decoder beside one whose colliding reads return arbitrary values
-(``collision_probe``; docs/verification.md).
+Collisions cannot reach a result, by construction: a read of an address that either
+port writes in the same cycle returns zero (the port's output register is reset, SSR
+on a RAMB16, RST on a DP16KD), whatever the block RAM does there; port B's read is
+zero whenever port A writes (the bus's table commit, never during a table load), so
+that only port A's needs an address comparison, made once by the engine
+(``wr_at_rd``). So the banks carry yosys's ``no_rw_check`` (the ECP5's DP16KD leaves
+a cross-port collision undefined; without the attribute yosys finds no mapping for
+Amaranth's read-old-data ports), and :class:`hdl.formal.collisions.CollisionProperties`
+proves by k-induction that no port's output ever holds the word of an address written
+in its read's cycle (``collision_probe``; docs/verification.md). The decoder never
+needs such a read: the golden model knows nothing of collisions, and the RTL matches
+it.
 """
 
 from amaranth import *
@@ -71,30 +76,36 @@ class NeuronMemory(wiring.Component):
     Parameters
     ----------
     params : DecoderParams
-    collision_probe : Signal(1), optional
-        For formal harnesses only: every read that follows a collision (its address
-        written by either port in the read's cycle) returns an arbitrary value
-        (``AnySeq``), as ``no_rw_check`` allows, and the probe is high in the cycle
-        that value is out.
+    collision_probe : Signal(2), optional
+        For formal harnesses only, from the ports' own signals: bit 0 high in a cycle
+        where a port's output register loads the word of an address that either port
+        writes (never, :class:`~hdl.formal.collisions.CollisionProperties`), bit 1
+        where the gate turns a read into zero (the harness's covers).
     read_gate : bool
         Add ``rd_gate``: port A's read data is zero ``READ_LATENCY`` cycles after one
-        with ``rd_gate`` low (the block RAM's output reset, SSR on a RAMB16), so that the
-        read data of several memories can be ORed instead of multiplexed.
+        with ``rd_gate`` low (the same output reset), so that the read data of several
+        memories can be ORed instead of multiplexed.
 
     Attributes
     ----------
     rd_addr : In array, one per bank
         Port A's address.
     rd_data : Out(NeuronLayout) array
-        Port A: the word at ``rd_addr`` of ``READ_LATENCY`` (2) cycles before: the block
-        RAM's read, then a register that keeps the block RAM's clock-to-output (6 ns
-        on an ECP5) out of the datapath behind it.
+        Port A: the word at ``rd_addr`` of ``READ_LATENCY`` (2) cycles before (zero if
+        either port wrote that address then): the block RAM's read, then a register
+        that keeps the block RAM's clock-to-output (6 ns on an ECP5) out of the
+        datapath behind it.
     a_wr_data, a_wr_en : In arrays
         Port A's write (at ``rd_addr``).
     wr_addr, wr_data, wr_en : In arrays, one per bank
         Port B's address and write.
+    wr_at_rd : In array, one per bank
+        Port B writes the address port A reads (``wr_addr == rd_addr`` with ``wr_en``),
+        from the writer, which compares the two addresses once for all the memories it
+        serves.
     b_rd_data : Out(NeuronLayout) array
-        Port B: the word at ``wr_addr`` of the previous cycle.
+        Port B: the word at ``wr_addr`` of the previous cycle (zero if port B wrote it
+        or port A wrote then).
     rd_gate : In(1), with ``read_gate``
     """
 
@@ -103,8 +114,8 @@ class NeuronMemory(wiring.Component):
         if not isinstance(read_gate, bool):
             raise TypeError(f"read_gate must be True or False, not {read_gate!r}")
         if collision_probe is not None and not (isinstance(collision_probe, Signal)
-                                                and len(collision_probe) == 1):
-            raise TypeError(f"collision_probe must be a 1-bit Signal or None, not "
+                                                and len(collision_probe) == 2):
+            raise TypeError(f"collision_probe must be a 2-bit Signal or None, not "
                             f"{collision_probe!r}")
         self.params = params
         self.read_gate = read_gate
@@ -120,6 +131,7 @@ class NeuronMemory(wiring.Component):
             "wr_addr": In(aw).array(params.lanes),
             "wr_data": In(layout).array(params.lanes),
             "wr_en": In(1).array(params.lanes),
+            "wr_at_rd": In(1).array(params.lanes),
             "b_rd_data": Out(layout).array(params.lanes),
         })
 
@@ -132,62 +144,44 @@ class NeuronMemory(wiring.Component):
         attrs = {"no_rw_check": 1}
         if p.neurons >= BLOCK_RAM_FROM:
             attrs["ram_style"] = "block"
-        probe = self.collision_probe
-        hits = []
+        loaded, zeroed = [], []
         for b in range(p.lanes):
             mem = Memory(shape=NeuronLayout(p), depth=p.depth, init=[], attrs=attrs)
             m.submodules[f"bank{b}"] = mem
-            wr_a = mem.write_port()
-            rd_b, wr_b = mem.read_port(), mem.write_port()
-            # (the formal harnesses' arbitrary value after a collision: _colliding)
-            a_hit, b_hit = self._colliding(m, b, hits)
-            if self.read_gate:
-                # An asynchronous read and an output register with a synchronous reset:
-                # synthesis folds both into the block RAM's port (output reset SSR).
-                rd_a = mem.read_port(domain="comb")
-                q = Signal(NeuronLayout(p), name=f"bank{b}_a_q")
-                m.d.sync += q.eq(Mux(self.rd_gate, _arbitrary_if(a_hit, rd_a.data), 0))
-            else:
-                rd_a = mem.read_port()
-                q = _arbitrary_if(a_hit, rd_a.data)
-            assert READ_LATENCY == 2
-            out = Signal(NeuronLayout(p), name=f"bank{b}_a_data")
-            m.d.sync += out.eq(q)
-            m.d.comb += self.rd_data[b].eq(out)
+            # Asynchronous reads, each with an output register with a synchronous reset:
+            # synthesis folds both into the block RAM's port (output reset).
+            rd_a, wr_a = mem.read_port(domain="comb"), mem.write_port()
+            rd_b, wr_b = mem.read_port(domain="comb"), mem.write_port()
             m.d.comb += [
                 rd_a.addr.eq(self.rd_addr[b]), wr_a.addr.eq(self.rd_addr[b]),
                 wr_a.data.eq(self.a_wr_data[b]), wr_a.en.eq(self.a_wr_en[b]),
                 rd_b.addr.eq(self.wr_addr[b]), wr_b.addr.eq(self.wr_addr[b]),
-                self.b_rd_data[b].eq(_arbitrary_if(b_hit, rd_b.data)),
                 wr_b.data.eq(self.wr_data[b]), wr_b.en.eq(self.wr_en[b]),
             ]
-        if probe is not None:
-            m.d.comb += probe.eq(Cat(hits).any())
+            # a port's word is loaded only where neither port writes its address (port
+            # B's: where port A writes none)
+            a_free = ~(self.a_wr_en[b] | self.wr_at_rd[b])
+            b_free = ~(self.wr_en[b] | self.a_wr_en[b])
+            a_load = Signal(name=f"bank{b}_a_load")
+            b_load = Signal(name=f"bank{b}_b_load")
+            m.d.comb += [a_load.eq(a_free & (self.rd_gate if self.read_gate else 1)),
+                         b_load.eq(b_free)]
+            q_a = Signal(NeuronLayout(p), name=f"bank{b}_a_q")
+            q_b = Signal(NeuronLayout(p), name=f"bank{b}_b_q")
+            m.d.sync += [q_a.eq(Mux(a_load, rd_a.data, 0)), q_b.eq(Mux(b_load, rd_b.data, 0))]
+            assert READ_LATENCY == 2
+            out = Signal(NeuronLayout(p), name=f"bank{b}_a_data")
+            m.d.sync += out.eq(q_a)
+            m.d.comb += [self.rd_data[b].eq(out), self.b_rd_data[b].eq(q_b)]
+            if self.collision_probe is not None:
+                hits = (_written(rd_a, wr_a, wr_b), _written(rd_b, wr_a, wr_b))
+                loaded += [a_load & hits[0], b_load & hits[1]]
+                zeroed += [~a_free & (self.rd_gate if self.read_gate else 1), ~b_free]
+        if self.collision_probe is not None:
+            m.d.comb += self.collision_probe.eq(Cat(Cat(loaded).any(), Cat(zeroed).any()))
         return m
 
-    def _colliding(self, m, b, hits):
-        """With ``collision_probe``: bank ``b``'s collisions as (port A, port B), each
-        high when that port's read data is arbitrary under ``no_rw_check`` (registered:
-        the read data of a collision's cycle, in the next; for the gated port A, the
-        collision itself, as its register loads the read); else (None, None). Each port
-        writes at its own read address, so it collides with its own write too."""
-        if self.collision_probe is None:
-            return None, None
-        same = self.rd_addr[b] == self.wr_addr[b]
-        a_now = self.a_wr_en[b] | (self.wr_en[b] & same)
-        b_now = self.wr_en[b] | (self.a_wr_en[b] & same)
-        a_hit, b_hit = Signal(name=f"bank{b}_a_hit"), Signal(name=f"bank{b}_b_hit")
-        # port A's arbitrary value reaches rd_data through the read register
-        a_out = Signal(name=f"bank{b}_a_out")
-        m.d.sync += [a_hit.eq(a_now), b_hit.eq(b_now), a_out.eq(a_hit)]
-        hits.extend([a_out, b_hit])
-        return (a_now if self.read_gate else a_hit), b_hit
 
-
-def _arbitrary_if(hit, value):
-    """``value``, or an arbitrary one (``AnySeq``) where ``hit``; ``value`` if no hit."""
-    if hit is None:
-        return value
-    from amaranth.hdl._ast import AnySeq
-    value = Value.cast(value)
-    return Mux(hit, AnySeq(len(value)), value)
+def _written(rd, *writes):
+    """High where one of the write ports ``writes`` writes the address ``rd`` reads."""
+    return Cat(w.en & (w.addr == rd.addr) for w in writes).any()

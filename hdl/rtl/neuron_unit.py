@@ -65,7 +65,9 @@ def learning_members(params):
 
 def memory_members(params):
     """The neuron unit's side of the neuron memory, one of each per bank: port A's
-    address and read data, port B's address, write word and enable."""
+    address and read data, port B's address, write word and enable, and ``wr_at_rd``:
+    port B writes the address port A reads (one comparator per engine; the memory
+    zeroes that read, :class:`~.memory.NeuronMemory`)."""
     p = params
     aw = max(1, (p.depth - 1).bit_length())
     layout = NeuronLayout(p)
@@ -75,6 +77,7 @@ def memory_members(params):
         "wr_addr": Out(aw).array(p.lanes),
         "wr_data": Out(layout).array(p.lanes),
         "wr_en": Out(1).array(p.lanes),
+        "wr_at_rd": Out(1).array(p.lanes),
     }
 
 
@@ -227,7 +230,7 @@ class MemoryPorts(wiring.Component):
         The update's read (:class:`~.update_walk.UpdateRead`).
     update_valid, update_lane, update_addr, update_word : In
         The update's write (:class:`~.update_walk.WriteBack`).
-    rd_addr, wr_addr, wr_data, wr_en : Out arrays, one per bank
+    rd_addr, wr_addr, wr_data, wr_en, wr_at_rd : Out arrays, one per bank
         As :func:`memory_members`.
     """
 
@@ -250,7 +253,8 @@ class MemoryPorts(wiring.Component):
             "update_lane": In(lane),
             "update_addr": In(aw),
             "update_word": In(NeuronLayout(p)),
-            **{name: mem[name] for name in ("rd_addr", "wr_addr", "wr_data", "wr_en")},
+            **{name: mem[name] for name in ("rd_addr", "wr_addr", "wr_data", "wr_en",
+                                            "wr_at_rd")},
         })
 
     def elaborate(self, platform):
@@ -282,6 +286,7 @@ class MemoryPorts(wiring.Component):
                 with m.Case(Phase.UPDATE):
                     m.d.comb += [self.wr_addr[l].eq(self.update_addr), self.wr_en[l].eq(
                         self.update_valid & (self.update_lane == l))]
+            m.d.comb += self.wr_at_rd[l].eq(self.wr_en[l] & (self.wr_addr[l] == self.rd_addr[l]))
         return m
 
 
@@ -458,7 +463,8 @@ class NeuronUnit(wiring.Component):
             m.d.comb += [self.rd_addr[l].eq(ports.rd_addr[l]),
                          self.wr_addr[l].eq(ports.wr_addr[l]),
                          self.wr_data[l].eq(ports.wr_data[l]),
-                         self.wr_en[l].eq(ports.wr_en[l])]
+                         self.wr_en[l].eq(ports.wr_en[l]),
+                         self.wr_at_rd[l].eq(ports.wr_at_rd[l])]
 
     def _active_list(self, m, tr, dc, wb):
         """The active list of this decode (the decoder stores it): the created neuron in

@@ -142,7 +142,7 @@ def clock_wrapper(text, toplevel, wrapper):
 
 
 def build(params, sim="icarus", *, build_root=None, waves=False, verilog_fn=None,
-          toplevel=TOPLEVEL, name=None, hdl_clock=False, rewrite="exact"):
+          toplevel=TOPLEVEL, name=None, hdl_clock=False, rewrite="exact", libraries=None):
     """Write the Verilog of ``params`` and build it for ``sim``; return a :class:`Build`.
 
     ``verilog_fn(path)`` writes other Verilog (a coprocessor) instead; ``name`` then
@@ -151,6 +151,8 @@ def build(params, sim="icarus", *, build_root=None, waves=False, verilog_fn=None
     ``rewrite`` (:data:`hdl.flow.verilog.REWRITES`): ``exact`` simulates the generated file
     byte for byte (what ``mba verilog`` writes); ``proven`` and ``gated`` the faster
     rewrites, for runs that are checked against the golden model anyway.
+    ``libraries(build_dir)``: (sources, include folders) to compile beside the Verilog
+    (a gate-level netlist's cell models, :func:`hdl.flow.netlist.ecp5_simulation_library`).
     """
     from hdl.contract.fileio import atomic_write_text
     from hdl.flow.verilog import REWRITES, simulation_verilog, write_verilog
@@ -171,7 +173,10 @@ def build(params, sim="icarus", *, build_root=None, waves=False, verilog_fn=None
     if rewrite != "exact":
         atomic_write_text(src, simulation_verilog(generated, rewrite))
     runner = _runner(sim)
-    sources = [src]
+    sources, includes = [src], []
+    if libraries is not None:
+        extra, includes = libraries(build_dir)
+        sources += [Path(x) for x in extra]
     design = toplevel
     if hdl_clock:
         design, toplevel = toplevel, f"{toplevel}_clocked"
@@ -179,7 +184,9 @@ def build(params, sim="icarus", *, build_root=None, waves=False, verilog_fn=None
         atomic_write_text(wrap, clock_wrapper(src.read_text(), design, toplevel))
         sources.append(wrap)
     if sim == "icarus":
-        args = ["-g2005"]
+        # the generated Verilog is Verilog-2005; yosys's cell libraries use
+        # SystemVerilog's elaboration tasks ($error)
+        args = ["-g2005" if libraries is None else "-g2012"]
         if waves:
             # cocotb's own dump module is SystemVerilog; under -g2005 use this one.
             dump = build_dir / "mba_waves.v"
@@ -201,7 +208,7 @@ def build(params, sim="icarus", *, build_root=None, waves=False, verilog_fn=None
     with _no_waves_env(), tool_output():
         runner.build(sources=sources, hdl_toplevel=toplevel, build_dir=build_dir,
                      timescale=("1ns", "1ps"), build_args=args, always=True,
-                     waves=cocotb_waves)
+                     waves=cocotb_waves, includes=[str(i) for i in includes])
     runner._mba_waves = waves
     return Build(runner, sim, params, build_dir, toplevel, hdl_clock, rewrite=rewrite,
                  generated_sha256=hashlib.sha256(generated.encode()).hexdigest(),

@@ -308,6 +308,7 @@ def memory_rtl(p, ops, read_gate):
             ctx.set(dut.wr_addr[b], rb)
             ctx.set(dut.wr_en[b], wb is not None)
             ctx.set(dut.wr_data[b].as_value(), wb or 0)
+            ctx.set(dut.wr_at_rd[b], wb is not None and rb == ra)   # as the engine says
         if read_gate:
             ctx.set(dut.rd_gate, cycle[0][4])      # one gate for every bank
     return stream(dut, ops, 0, put, lambda ctx: [
@@ -317,16 +318,17 @@ def memory_rtl(p, ops, read_gate):
 
 def memory_ref(p, ops, read_gate):
     """The table as a list per bank: port A's read data READ_LATENCY cycles after its
-    address, port B's one cycle after (zero after a gated read); None for a read of a
-    word written in the same cycle (``no_rw_check``: any value)."""
+    address, port B's one cycle after; zero after a gated read, after a read of an
+    address either port writes in that cycle (a collision), and port B's after any
+    write of port A."""
     banks = [[0] * p.depth for _ in range(p.lanes)]
     out = [[(0, 0)] * p.lanes for _ in ops]
     for k, cycle in enumerate(ops):
         for b, (ra, wa, rb, wb, _g) in enumerate(cycle):
             written = {a for a, w in ((ra, wa), (rb, wb)) if w is not None}
             gate = cycle[0][4] if read_gate else True
-            a_data = (banks[b][ra] if ra not in written else None) if gate else 0
-            b_data = banks[b][rb] if rb not in written else None
+            a_data = banks[b][ra] if gate and ra not in written else 0
+            b_data = banks[b][rb] if wb is None and wa is None else 0
             if k + READ_LATENCY < len(ops):
                 out[k + READ_LATENCY][b] = (a_data, out[k + READ_LATENCY][b][1])
             if k + 1 < len(ops):
@@ -338,17 +340,24 @@ def memory_ref(p, ops, read_gate):
     return out
 
 
+def collisions(ops):
+    """(port A's, port B's) reads of an address either port writes in that cycle."""
+    def hit(addr, cell):
+        return any(w is not None and a == addr for a, w in ((cell[0], cell[1]),
+                                                             (cell[2], cell[3])))
+    cells = [cell for cycle in ops for cell in cycle]
+    return (sum(hit(c[0], c) for c in cells), sum(hit(c[2], c) for c in cells))
+
+
 @pytest.mark.parametrize("read_gate", [False, True])
 def test_memory_unit(shape, read_gate):
     p = DecoderParams(neurons=8 * shape.lanes, dims=shape.dims, width=shape.width,
                       lanes=shape.lanes, centre_frac=shape.centre_frac)   # 8 words a bank
     ops = memory_ops(p, random.Random(3), 200)
-    rtl, ref = memory_rtl(p, ops, read_gate), memory_ref(p, ops, read_gate)
-    masked = [[tuple(r if e is not None else None for r, e in zip(rb, eb))
-               for rb, eb in zip(rc, ec)] for rc, ec in zip(rtl, ref)]
-    assert masked == ref
-    # most reads are defined (no collision)
-    assert sum(e is not None for ec in ref for eb in ec for e in eb) > len(ops) * p.lanes
+    assert memory_rtl(p, ops, read_gate) == memory_ref(p, ops, read_gate)
+    # both ports collide, with their own port's write and with the other's
+    a_hits, b_hits = collisions(ops)
+    assert a_hits > 10 and b_hits > 10
 
 
 # ------------------------------------------------------------------ control unit
@@ -760,7 +769,8 @@ def test_memory_ports(shape):
             ctx.set(dut.update_word.as_value(), uw)
             rtl.append([(ctx.get(dut.rd_addr[l]), ctx.get(dut.wr_en[l]),
                          ctx.get(dut.wr_addr[l]) if ctx.get(dut.wr_en[l]) else None,
-                         ctx.get(dut.wr_data[l].as_value()) if ctx.get(dut.wr_en[l]) else None)
+                         ctx.get(dut.wr_data[l].as_value()) if ctx.get(dut.wr_en[l]) else None,
+                         ctx.get(dut.wr_at_rd[l]))
                         for l in range(p.lanes)])
     run(dut, bench, clock=False)
     for case in cases:
@@ -777,6 +787,8 @@ def test_memory_ports(shape):
                 write = (j // p.lanes, pack(p, True, case["t_ini"], PR_ONE, case["s"]))
             elif phase == Phase.UPDATE and uv and uj % p.lanes == l:
                 write = (uj // p.lanes, uw)
-            banks.append((rd, int(write is not None)) + (write or (None, None)))
+            at_rd = int(write is not None and write[0] == rd)
+            banks.append((rd, int(write is not None)) + (write or (None, None)) + (at_rd,))
         ref.append(banks)
     assert rtl == ref
+    assert any(b[-1] for c in ref for b in c) and any(not b[-1] and b[1] for c in ref for b in c)

@@ -30,10 +30,10 @@ def test_every_neuron_table_bank_lets_collisions_be_undefined():
     assert coprocessor_verilog().count("no_rw_check") == 5
 
 
-def test_a_collision_probe_must_be_a_one_bit_signal():
+def test_a_collision_probe_must_be_a_two_bit_signal():
     from amaranth import Signal
-    with pytest.raises(TypeError, match="collision_probe must be a 1-bit Signal or None"):
-        NeuronMemory(DecoderParams(neurons=16), collision_probe=Signal(2))
+    with pytest.raises(TypeError, match="collision_probe must be a 2-bit Signal or None"):
+        NeuronMemory(DecoderParams(neurons=16), collision_probe=Signal(1))
 
 
 def test_the_ulx3s_plan_reads_the_verilog_and_pins_the_board(tmp_path):

@@ -1,9 +1,9 @@
 """Formal properties of the RTL (``hdl/formal/``), checked by SymbiYosys with z3
 (boolector for the decoder, collision and serial-link harnesses, where z3 takes
-minutes). The AXI4-Lite slave's, the UART's transmitter and glitch, the bridge's and the
-board reset's properties are proven (k-induction, unbounded); the decoder's, the busy
-write's, the reset's, the collision harnesses' and the UART loopback's are checked to
-the depth each test names (bounded model checks, which say nothing past that depth).
+minutes). The AXI4-Lite slave's, the UART's transmitter and glitch, the bridge's, the
+board reset's and the neuron table's collision properties are proven (k-induction,
+unbounded); the decoder's, the busy write's, the reset's and the UART loopback's are
+checked to the depth each test names (bounded model checks, which say nothing past that depth).
 Every cover is reached, so that no assertion holds vacuously. The deep decoder checks
 and covers (minutes each) are marked ``slow``: ``pytest -m slow tests/hdl/test_formal.py``
 runs them; ``make test`` checks the decoder to depth 24."""
@@ -104,38 +104,42 @@ def test_a_reset_from_any_state_leaves_the_reset_values(mode, depth, tmp_path):
     assert "DONE (PASS" in summary
 
 
-# The two-decoder harness of the table's collisions: z3 takes over ten minutes for step
-# 13 of it, boolector seconds (docs/verification.md). BMC depth 16 (~20 s; 20 takes
-# ~140 s) holds the clear after reset, a table commit and a first decode; the covers
-# reach a collision in an updating decode at step 32.
+# The neuron table's collisions: no bank port ever loads a collided word, proven by
+# k-induction on the default decoder (N = 128, ~6 s) and on the default five-decoder
+# coprocessor, the board's (~15 s), and on small shapes whose covers show that
+# collisions happen and are turned into zeros (hdl/rtl/memory.py).
 TINY_L2 = DecoderParams(neurons=4, dims=1, width=4, lanes=2, centre_frac=0)
 
 
-
-@pytest.mark.parametrize("params,mode,depth", [
-    (TINY, "bmc", 16), pytest.param(TINY, "cover", 34, marks=pytest.mark.slow),
-    pytest.param(TINY_L2, "bmc", 11, marks=pytest.mark.slow)])
-def test_a_read_that_collides_with_a_write_is_never_used(params, mode, depth, tmp_path):
-    """What makes ``no_rw_check`` on the table's banks sound (hdl/rtl/memory.py): a decoder
-    whose colliding reads return arbitrary values answers as one whose reads do not."""
-    summary = check(CollisionProperties(params, deep_covers=mode == "cover"), mode,
-                    depth=depth, workdir=tmp_path, solver="boolector")
-    assert "PASS" in summary
-    if mode == "cover":
-        assert summary.count("reached cover statement") == 3
+@pytest.mark.parametrize("params", [TINY, TINY_L2, DecoderParams()],
+                         ids=["tiny", "tiny-l2", "default"])
+def test_no_read_that_collides_with_a_write_reaches_a_result(params, tmp_path):
+    summary = check(CollisionProperties(params), "prove", depth=2, workdir=tmp_path,
+                    solver="boolector")
+    assert "successful proof by k-induction" in summary
 
 
-@pytest.mark.parametrize("mode,depth", [("bmc", 12),
-                                        pytest.param("cover", 10, marks=pytest.mark.slow)])
-def test_the_shared_engines_gated_reads_after_a_collision_are_never_used(mode, depth,
-                                                                          tmp_path):
-    """The same for the coprocessor's decoders, which share an engine and read through
-    the block RAM's output reset (the board's design)."""
-    summary = check(CoprocessorCollisionProperties(TINY), mode, depth=depth,
+@pytest.mark.parametrize("params", [TINY, TINY_L2], ids=["tiny", "tiny-l2"])
+def test_collisions_happen_and_are_read_as_zero(params, tmp_path):
+    """Covers (~15 s): a read zeroed during a decode, then STATUS shows its end; one
+    while idle after a table commit, then a read."""
+    summary = check(CollisionProperties(params, covers=True), "cover", depth=20,
                     workdir=tmp_path, solver="boolector")
-    assert "PASS" in summary
-    if mode == "cover":
-        assert summary.count("reached cover statement") == 1
+    assert summary.count("reached cover statement") == 2
+
+
+@pytest.mark.parametrize("decoders", [None, [TINY, TINY]], ids=["default", "tiny"])
+def test_no_collision_reaches_a_result_in_the_coprocessor(decoders, tmp_path):
+    """The coprocessor's decoders share an engine and read through the gated port."""
+    summary = check(CoprocessorCollisionProperties(decoders), "prove", depth=2,
+                    workdir=tmp_path, solver="boolector")
+    assert "successful proof by k-induction" in summary
+
+
+def test_collisions_happen_in_the_coprocessor(tmp_path):
+    summary = check(CoprocessorCollisionProperties([TINY, TINY], covers=True), "cover",
+                    depth=12, workdir=tmp_path, solver="boolector")
+    assert summary.count("reached cover statement") == 1
 
 
 # ------------------------------------------------------------------ the serial link

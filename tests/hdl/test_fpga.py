@@ -436,9 +436,8 @@ def test_the_default_coprocessor_against_the_goal(tmp_path):
     assert 0 < lutram_bits < table_bits / 4
     assert rep["lut_levels"] <= GOAL["lut_levels"]
     assert rep["muxf"] == 0 and rep["carry"] > 0
-    # The LUT goal (25%: 5,376), and a guard against regressions of the figure in
-    # docs/fpga.md (5,313 LUTs, 24.7%).
-    assert rep["luts"] <= 5330
+    # The LUT goal (25%: 5,376) is the guard too: the figure in docs/fpga.md (5,368
+    # LUTs with the collision gate) is 8 below it.
     goal = rep.goal()
     assert all(met for _, _, met in goal.values()), goal
     assert rep["luts"] <= int(GOAL["lut_fraction"] * XC2V2000["luts"]) == 5376

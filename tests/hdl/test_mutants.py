@@ -19,6 +19,9 @@ applied while the design is elaborated. Killers:
             and the loopback to depth 44
 ``reset-formal``  the board reset's properties (``BoardResetProperties``), proven by
             k-induction on the built shape (16 cycles, a 2^20-cycle debounce)
+``collision-formal``  the neuron table's collision properties (``CollisionProperties``
+            on a decoder and a two-decoder coprocessor), bounded from reset so that a
+            kill is a reachable collision
 ``block``   the block tests of the mutant's module (``tests/hdl/test_blocks.py``): the
             block alone against the golden model's function for it
 
@@ -44,8 +47,9 @@ from hdl.contract.model import ArmDecoderModel, SLVERR
 from hdl.contract.params import DecoderParams, LearningParams
 from hdl.contract.regmap import register_map
 from hdl.formal import (AxiLiteSlaveProperties, BridgeProperties, DecoderProperties,
-                        BoardResetProperties, UartLoopbackProperties, UartRxGlitchProperties,
-                        UartTxProperties, check)
+                        BoardResetProperties, CollisionProperties,
+                        CoprocessorCollisionProperties, UartLoopbackProperties,
+                        UartRxGlitchProperties, UartTxProperties, check)
 from sim.cosim.amaranth_backend import AmaranthBus
 from firmware.driver import ArmDecoderDriver
 from tests.support.decoder_cases import DIRECTED, random_stream
@@ -109,7 +113,7 @@ MUTANTS = {
     "create_keeps_high_water_mark": ("high-water mark", neuron_unit,
         "self.rows_new.eq(rows + 1)", "self.rows_new.eq(rows)", ("rtl", "block")),
     "table_read_a_cycle_early": ("memory unit (read latency)", memory,
-        "m.d.sync += out.eq(q)", "m.d.comb += out.eq(q)", "block"),
+        "m.d.sync += out.eq(q_a)", "m.d.comb += out.eq(q_a)", "block"),
     "walk_takes_an_item_twice": ("neuron unit (active lists)", scan,
         "m.d.sync += lpos[l].eq(lpos[l] + 1)", "m.d.sync += lpos[l].eq(lpos[l])", "block"),
     "update_word_valid_a_cycle_early": ("neuron unit (update read)", update_walk,
@@ -203,6 +207,15 @@ MUTANTS = {
     "button_debounced_a_cycle_short": ("board reset (debouncer)", board,
         "with m.Elif(count == self.cycles - 1):", "with m.Elif(count == self.cycles - 2):",
         "reset-formal"),
+    "port_b_loads_a_written_word": ("memory unit (collisions)", memory,
+        "b_load.eq(b_free)]", "b_load.eq(1)]", ("collision-formal", "block")),
+    "port_a_misses_the_other_ports_write": ("memory unit (collisions)", memory,
+        "a_free = ~(self.a_wr_en[b] | self.wr_at_rd[b])",
+        "a_free = ~self.a_wr_en[b]", ("collision-formal", "block")),
+    "engine_sees_collisions_only_in_clear": ("memory unit (collisions)", neuron_unit,
+        "self.wr_at_rd[l].eq(self.wr_en[l] & (self.wr_addr[l] == self.rd_addr[l]))",
+        "self.wr_at_rd[l].eq(self.wr_en[l] & (phase == Phase.CLEAR))",
+        ("collision-formal", "block")),
 }
 
 
@@ -375,6 +388,17 @@ BLOCK_TESTS = {
 }
 
 
+def kill_collision_formal(monkeypatch, module, old, new, tmp_path):
+    """Bounded checks from reset, so that a kill is a reachable collision (a trace),
+    not a failed induction step."""
+    tiny = DecoderParams(neurons=2, dims=1, width=4, lanes=1, centre_frac=0)
+    with mutated(monkeypatch, module, old, new):
+        return _first_failed([
+            ("collision properties", CollisionProperties(tiny), "bmc", 16),
+            ("coprocessor collision properties",
+             CoprocessorCollisionProperties([tiny, tiny]), "bmc", 12)], tmp_path)
+
+
 def kill_block(monkeypatch, module, old, new):
     for test, args in BLOCK_TESTS[module]:
         with mutated(monkeypatch, module, old, new):
@@ -393,7 +417,7 @@ KILLERS = {
     "bridge": lambda mp, mod, old, new, tmp: kill_bridge(mp, mod, old, new),
     "uart": lambda mp, mod, old, new, tmp: kill_uart(mp, mod, old, new),
     "bridge-formal": kill_bridge_formal, "uart-formal": kill_uart_formal,
-    "reset-formal": kill_reset_formal,
+    "reset-formal": kill_reset_formal, "collision-formal": kill_collision_formal,
 }
 
 
@@ -434,6 +458,8 @@ def test_the_unmutated_rtl_passes_the_killers(monkeypatch, tmp_path):
     assert kill_bridge_formal(monkeypatch, bridge, same, same, tmp_path / "bridge") is None
     same = "m.d.comb += self.rst.eq(count < self.cycles)"
     assert kill_reset_formal(monkeypatch, board, same, same, tmp_path / "reset") is None
+    same = "b_load.eq(b_free)]"
+    assert kill_collision_formal(monkeypatch, memory, same, same, tmp_path / "coll") is None
     same = "m.d.comb += [self.valid.eq(line), self.data.eq(shift)]"
     assert kill_uart(monkeypatch, uart, same, same) is None
     assert kill_uart_formal(monkeypatch, uart, same, same, tmp_path / "uart") is None

@@ -27,18 +27,23 @@ class Lockstep:
     params : DecoderParams
     buses : dict of name -> bus
         The first is the reference (usually the golden model).
+    bases : dict of name -> int, optional
+        The decoder's base address on a bus (a coprocessor's window); 0 if not given.
     """
 
-    def __init__(self, params, buses):
+    def __init__(self, params, buses, *, bases=None):
         self.params = params
         self.names = list(buses)
-        self.drivers = {name: ArmDecoderDriver(bus, params) for name, bus in buses.items()}
+        bases = bases or {}
+        self.drivers = {name: ArmDecoderDriver(bus, params, base=bases.get(name, 0))
+                        for name, bus in buses.items()}
         self.events = dict.fromkeys(EVENTS, 0)
         self.steps = 0
 
     @classmethod
-    def with_model(cls, params, others, *, learning=None):
-        return cls(params, {"model": ArmDecoderModel(params, learning=learning), **others})
+    def with_model(cls, params, others, *, learning=None, bases=None):
+        return cls(params, {"model": ArmDecoderModel(params, learning=learning), **others},
+                   bases=bases)
 
     def _all(self, what, fn):
         out = {name: fn(drv) for name, drv in self.drivers.items()}
