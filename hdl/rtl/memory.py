@@ -6,8 +6,8 @@ port on one address), so synthesis maps it to dual-port block RAM (RAMB16_S36_S3
 Virtex-II, DP16KD on ECP5).
 
 Collisions cannot reach a result, by construction: a read of an address that either
-port writes in the same cycle returns zero (the port's output register is reset, SSR
-on a RAMB16, RST on a DP16KD), whatever the block RAM does there; port B's read is
+port writes in the same cycle returns zero (the port's output register is reset),
+whatever the block RAM does there; port B's read is
 zero whenever port A writes (the bus's table commit, never during a table load), so
 that only port A's needs an address comparison, made once by the engine
 (``wr_at_rd``). So the banks carry yosys's ``no_rw_check`` (the ECP5's DP16KD leaves
@@ -149,7 +149,9 @@ class NeuronMemory(wiring.Component):
             mem = Memory(shape=NeuronLayout(p), depth=p.depth, init=[], attrs=attrs)
             m.submodules[f"bank{b}"] = mem
             # Asynchronous reads, each with an output register with a synchronous reset:
-            # synthesis folds both into the block RAM's port (output reset).
+            # synthesis folds the register into the block RAM's read, and the reset
+            # into its output reset where the mapping can (yosys's DP16KD mapping
+            # cannot: that reset would block the port's write; the zero is fabric).
             rd_a, wr_a = mem.read_port(domain="comb"), mem.write_port()
             rd_b, wr_b = mem.read_port(domain="comb"), mem.write_port()
             m.d.comb += [
