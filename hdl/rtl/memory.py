@@ -166,8 +166,8 @@ class NeuronMemory(wiring.Component):
             b_free = ~(self.wr_en[b] | self.a_wr_en[b])
             a_load = Signal(name=f"bank{b}_a_load")
             b_load = Signal(name=f"bank{b}_b_load")
-            m.d.comb += [a_load.eq(a_free & (self.rd_gate if self.read_gate else 1)),
-                         b_load.eq(b_free)]
+            gate = self.rd_gate if self.read_gate else 1
+            m.d.comb += [a_load.eq(a_free & gate), b_load.eq(b_free)]
             q_a = Signal(NeuronLayout(p), name=f"bank{b}_a_q")
             q_b = Signal(NeuronLayout(p), name=f"bank{b}_b_q")
             m.d.sync += [q_a.eq(Mux(a_load, rd_a.data, 0)), q_b.eq(Mux(b_load, rd_b.data, 0))]
@@ -178,7 +178,7 @@ class NeuronMemory(wiring.Component):
             if self.collision_probe is not None:
                 hits = (_written(rd_a, wr_a, wr_b), _written(rd_b, wr_a, wr_b))
                 loaded += [a_load & hits[0], b_load & hits[1]]
-                zeroed += [~a_free & (self.rd_gate if self.read_gate else 1), ~b_free]
+                zeroed += [~a_free & gate, ~b_free]
         if self.collision_probe is not None:
             m.d.comb += self.collision_probe.eq(Cat(Cat(loaded).any(), Cat(zeroed).any()))
         return m
