@@ -1,12 +1,14 @@
-"""The ECP5 gate-level netlist in lockstep with the golden model (not in CI): the
-netlist ``synth_ecp5`` makes of the Verilog ``mba verilog`` writes, with yosys's cell
-models and ours of DP16KD and MULT18X18D (``hdl.flow.netlist``; a collided read is X
-under Icarus, the old word inverted under Verilator), driven by the soak's seeded
-random streams (``cocotb_tests/tb_soak.py``; on the coprocessor each stream on one of
-its five decoders, drawn at random). Prints decodes, decodes per second, mismatches.
+"""A gate-level netlist in lockstep with the golden model (not in CI): the netlist
+``synth_ecp5`` (``--family ecp5``, the ULX3S build) or ``synth_xilinx -family xc2v``
+(``--family xc2v``, the xc2v2000 estimate) makes of the Verilog ``mba verilog``
+writes, with yosys's cell models and ours of the cells it leaves as black boxes
+(``hdl.flow.netlist``; a collided block-RAM read is X under Icarus, the old word
+inverted under Verilator), driven by the soak's seeded random streams
+(``cocotb_tests/tb_soak.py``; on the coprocessor each stream on one of its five
+decoders, drawn at random). Prints decodes, decodes per second, mismatches.
 
-    .venv/bin/python bench/fpga/netlist_lockstep.py [--top coprocessor] [--sim verilator]
-        [--decodes 100000] [--seed 1]
+    .venv/bin/python bench/fpga/netlist_lockstep.py [--family ecp5] [--top coprocessor]
+        [--sim verilator] [--decodes 100000] [--seed 1]
 
 Figures: docs/verification.md ("The gate-level netlist").
 """
@@ -19,7 +21,7 @@ import time
 from pathlib import Path
 
 from hdl.contract.params import DecoderParams
-from hdl.flow.netlist import ecp5_netlist, ecp5_simulation_library
+from hdl.flow.netlist import FAMILIES
 from hdl.flow.verilog import coprocessor_verilog, decoder_verilog
 from sim.cosim import runner
 
@@ -33,6 +35,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--top", choices=["decoder", "coprocessor"], default="coprocessor",
                     help="the default decoder, or the default coprocessor (five decoders)")
+    ap.add_argument("--family", choices=list(FAMILIES), default="ecp5")
     ap.add_argument("--sim", choices=list(runner.SIMULATORS), default="verilator")
     ap.add_argument("--decodes", type=int, default=100_000)
     ap.add_argument("--seed", type=int, default=1)
@@ -45,10 +48,7 @@ def main(argv=None):
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="mba-netlist-") as wd:
         wd = Path(wd)
-        netlist = ecp5_netlist(text, top, wd)
-        built = runner.build(params, args.sim, build_root=wd / "b", name="netlist",
-                             toplevel=top, libraries=ecp5_simulation_library,
-                             verilog_fn=lambda src: src.write_text(netlist.read_text()))
+        built, _ = runner.build_netlist(params, args.sim, text, top, wd, family=args.family)
         built_s = time.perf_counter() - t0
         out = wd / "soak.json"
         try:
@@ -63,7 +63,7 @@ def main(argv=None):
     if r is None:
         print("the simulation did not finish")
         return 1
-    print(f"ECP5 netlist of the {args.top} ({decoders} x {runner.shape_id(params)}) under "
+    print(f"{args.family} netlist of the {args.top} ({decoders} x {runner.shape_id(params)}) under "
           f"{args.sim}: {r['decodes']:,d} decodes (per decoder: "
           f"{', '.join(f'{n:,d}' for n in r['per_decoder'])}), "
           f"{r['decodes_per_s']:.1f} decodes/s, {r['mismatches']} mismatches; "

@@ -76,7 +76,7 @@ GLOBAL_BUSY_MASK = 0x7FFF << 16
 DEFAULT_BAUD = 115200
 #: The design clock of an ECP5 board top, Hz: its PLL's output from the 25 MHz
 #: oscillator, unless it is built for another (``hdl.rtl.board.ECP5ClockReset``).
-ECP5_CLOCK_HZ = 90_000_000
+ECP5_CLOCK_HZ = 100_000_000
 
 _CRC_TABLE = []
 for _b in range(256):

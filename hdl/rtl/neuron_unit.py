@@ -470,7 +470,10 @@ class NeuronUnit(wiring.Component):
         """The active list of this decode (the decoder stores it): the created neuron in
         DECIDE, each updated one as it is written back."""
         out_count, append, append_idx = self.out_count, self.append, self.append_idx
-        m.d.comb += self.count_next.eq(Mux(self.phase == Phase.NORM, 0, out_count + append))
+        # append arrives late (the search's verdict): it selects between two sums the
+        # carry chain makes from the register alone, instead of entering the chain
+        m.d.comb += self.count_next.eq(Mux(self.phase == Phase.NORM, 0,
+                                           Mux(append, out_count + 1, out_count)))
         m.d.sync += out_count.eq(self.count_next)
         with m.If((self.phase == Phase.DECIDE) & dc.create):
             m.d.comb += [append.eq(1), append_idx.eq(tr.free_idx)]

@@ -16,7 +16,7 @@ from hdl.contract.errors import MbaError
 from hdl.flow.tools import verilator_env
 
 __all__ = ["SIMULATORS", "Build", "shape_id", "build", "run", "PARAMS_ENV", "CLOCK_ENV",
-           "clock_wrapper", "add_sim_verilog_option", "uart_baud"]
+           "clock_wrapper", "add_sim_verilog_option", "uart_baud", "build_netlist"]
 
 SIMULATORS = ("icarus", "verilator")
 #: Environment variable carrying the decoder shape (JSON) into the cocotb test module.
@@ -152,7 +152,7 @@ def build(params, sim="icarus", *, build_root=None, waves=False, verilog_fn=None
     byte for byte (what ``mba verilog`` writes); ``proven`` and ``gated`` the faster
     rewrites, for runs that are checked against the golden model anyway.
     ``libraries(build_dir)``: (sources, include folders) to compile beside the Verilog
-    (a gate-level netlist's cell models, :func:`hdl.flow.netlist.ecp5_simulation_library`).
+    (a gate-level netlist's cell models, :func:`hdl.flow.netlist.simulation_library`).
     """
     from hdl.contract.fileio import atomic_write_text
     from hdl.flow.verilog import REWRITES, simulation_verilog, write_verilog
@@ -213,6 +213,23 @@ def build(params, sim="icarus", *, build_root=None, waves=False, verilog_fn=None
     return Build(runner, sim, params, build_dir, toplevel, hdl_clock, rewrite=rewrite,
                  generated_sha256=hashlib.sha256(generated.encode()).hexdigest(),
                  source=src)
+
+
+def build_netlist(params, sim, text, toplevel, work_dir, *, family="ecp5"):
+    """Synthesise ``text`` (Verilog of ``toplevel``) onto ``family``'s cells as the flow
+    does (:func:`hdl.flow.netlist.netlist`, in ``work_dir``: ``ecp5`` the board build's
+    ``synth_ecp5``, ``xc2v`` the xc2v2000 estimate's ``synth_xilinx``) and build that
+    netlist for ``sim`` with the cell models; return (:class:`Build`, netlist path)."""
+    from hdl.flow.netlist import netlist, simulation_library
+    libraries = simulation_library(family)
+    mapped = netlist(family, text, toplevel, Path(work_dir))
+
+    def copy(src):
+        src.write_text(mapped.read_text())
+    built = build(params, sim, build_root=Path(work_dir) / "sim_build",
+                  name=f"netlist-{family}", toplevel=toplevel, verilog_fn=copy,
+                  libraries=libraries)
+    return built, mapped
 
 
 #: Log levels of the jobs users run (``mba run``, ``mba decode``): cocotb's warnings

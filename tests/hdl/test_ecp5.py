@@ -50,8 +50,8 @@ def test_the_ulx3s_plan_reads_the_verilog_and_pins_the_board(tmp_path):
     assert 'FREQUENCY PORT "clk25_0__io" 25000000' in lpf
     assert 'LOCATE COMP "button_fire_0__io" SITE "R1";' in lpf
     verilog = (tmp_path / "mba_top.v").read_text()
-    # the default clock, 90 MHz: 25 / 5 * 18, a 630 MHz VCO
-    assert "EHXPLLL" in verilog and "CLKI_DIV(32'd5)" in verilog and "CLKOP_DIV(32'd7)" in verilog
+    # the default clock, 100 MHz: 25 / 1 * 4, a 600 MHz VCO
+    assert "EHXPLLL" in verilog and "CLKI_DIV(32'd1)" in verilog and "CLKOP_DIV(32'd6)" in verilog
     script = (tmp_path / "build_mba_top.sh").read_text()
     assert ("--placer-heap-timingweight 40 --seed 1 --report mba_top.report.json" in script
             and "--85k" in script)
@@ -59,8 +59,9 @@ def test_the_ulx3s_plan_reads_the_verilog_and_pins_the_board(tmp_path):
 
 def test_a_small_coprocessor_builds_to_a_bitstream_that_meets_the_pll_clock(tmp_path, capsys):
     out = tmp_path / "board"
+    # the default design clock, 100 MHz: the path of the default bitstream
     assert main(["build", "--platform", "ulx3s", "--out", str(out), "--decoders", "2",
-                 "--clock-mhz", "100", *SMALL]) == 0
+                 *SMALL]) == 0
     said = capsys.readouterr().out
     assert "Fmax" in said and "program.sh" in said
     bit = (out / "mba_top.bit").read_bytes()
