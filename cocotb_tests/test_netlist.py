@@ -59,12 +59,12 @@ SLOW = pytest.mark.slow
     pytest.param("ecp5", "test_directed_cases", marks=SLOW),      # ~7 minutes
     ("ecp5", "test_random_streams"), ("ecp5", "test_reset_during_a_decode"),
     pytest.param("xc2v", "test_directed_cases", marks=SLOW),
-    pytest.param("xc2v", "test_random_streams", marks=SLOW),      # ~4 minutes
-    ("xc2v", "test_reset_during_a_decode")])
+    pytest.param("xc2v", "test_random_streams", marks=SLOW),      # ~2 minutes
+    pytest.param("xc2v", "test_reset_during_a_decode", marks=SLOW)])
 def test_the_netlist_matches_the_golden_model(netlists, family, testcase):
     """ECP5: a random stream of 60 steps (~90 s) and resets during a decode (~70 s) in
-    ``make test``, the directed cases with ``-m slow``. Virtex-II (slower under Icarus):
-    resets during a decode in ``make test``, the rest with ``-m slow``."""
+    ``make test``, the directed cases with ``-m slow``. Virtex-II: all three with
+    ``-m slow`` (``make test`` keeps to its time; it maps the netlist)."""
     built, _ = netlists(family)
     runner.run(built, "tb_decoder", test_dir=HERE, testcase=testcase,
                extra_env={"MBA_RANDOM_STEPS": "60"})
