@@ -17,7 +17,8 @@ from .errors import MbaError
 __all__ = ["DecoderParams", "LearningParams", "PR_BITS", "PR_ONE", "RAW_BITS",
            "NORM_FRAC", "SCALE_BITS", "SHIFT_BITS", "MAX_SHIFT", "INDEX_NONE", "MAX_NEURONS",
            "MAX_DIMS",
-           "NORM_CYCLES", "READ_LATENCY", "SCAN_LATENCY", "UPDATE_LATENCY", "MUL_LATENCY"]
+           "NORM_CYCLES", "READ_LATENCY", "SCAN_LATENCY", "UPDATE_LATENCY", "MUL_LATENCY",
+           "REQUEST_CYCLES"]
 
 #: Width of the deactivation parameter Pr (unsigned fraction, value Pr / 2**16).
 PR_BITS = 16
@@ -56,6 +57,10 @@ SCAN_LATENCY = READ_LATENCY + 3
 #: cycle t + UPDATE_LATENCY: the walk's register, the read, the word's lane, S - C, the
 #: product, the rate shift, C + step (UPDATE lasts u + UPDATE_LATENCY - 1 cycles).
 UPDATE_LATENCY = READ_LATENCY + 6
+#: A decode or a clear asked for on the bus is registered twice before the engine
+#: takes it (the write's effect, then the request): STATUS.BUSY is high that many
+#: cycles before the engine's first (docs/arm-decoder.md, "Timing").
+REQUEST_CYCLES = 2
 
 
 def _check_int(name, value, low, high, extra=""):

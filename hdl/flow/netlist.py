@@ -13,8 +13,7 @@ from pathlib import Path
 
 from ..contract.errors import MbaError
 from .pnr import synth_ecp5
-from .synth import yosys_script
-from .tools import run_yosys
+from .synth import synth_xc2v
 
 __all__ = ["FAMILIES", "MODELS", "ecp5_cell_library", "ecp5_netlist",
            "ecp5_simulation_library", "xc2v_netlist", "xc2v_simulation_library", "netlist",
@@ -82,10 +81,9 @@ def ecp5_simulation_library(wd):
 
 def xc2v_netlist(verilog_text, top, wd):
     """The xc2v2000 estimate's synthesis (``synth_xilinx -family xc2v``,
-    :func:`hdl.flow.synth.yosys_script`) of ``verilog_text`` in ``wd``: returns the path
+    :func:`hdl.flow.synth.synth_xc2v`) of ``verilog_text`` in ``wd``: returns the path
     of the mapped netlist as Verilog (``netlist.v``)."""
-    (Path(wd) / "design.v").write_text(verilog_text)
-    run_yosys(yosys_script(top) + "; write_verilog -noattr netlist.v", wd)
+    synth_xc2v(verilog_text, top, wd, verilog=True)
     return Path(wd) / "netlist.v"
 
 

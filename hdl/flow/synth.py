@@ -29,7 +29,7 @@ from pathlib import Path
 from ..contract.errors import MbaError
 from .tools import run_yosys, yosys_cells
 
-__all__ = ["XC2V2000", "SynthReport", "synthesise", "yosys_script", "lut_levels",
+__all__ = ["XC2V2000", "SynthReport", "synthesise", "synth_xc2v", "yosys_script", "lut_levels",
            "LUTRAM_LUTS", "GOAL"]
 
 #: The device's capacity (DS031): 10,752 slices of two LUT4 and two flip-flops each.
@@ -59,6 +59,16 @@ def yosys_script(top, *, widelut=False, netlist="netlist.json", stat="stat.json"
     opts = "-flatten -noiopad" + ("" if widelut else " -nowidelut")
     return (f"read_verilog {source}; synth_xilinx -family xc2v {opts} -top {top}; "
             f"tee -q -o {stat} stat -json; write_json {netlist}")
+
+
+def synth_xc2v(verilog_text, top, wd, *, widelut=False, verilog=False):
+    """The estimate's synthesis (:func:`yosys_script`) of ``verilog_text`` in the
+    directory ``wd``: leaves ``design.v``, the mapped ``netlist.json`` and the cell
+    counts ``stat.json`` (with ``verilog``, also the netlist as Verilog, ``netlist.v``),
+    as :func:`hdl.flow.pnr.synth_ecp5` does for the ULX3S."""
+    (Path(wd) / "design.v").write_text(verilog_text)
+    also = "; write_verilog -noattr netlist.v" if verilog else ""
+    run_yosys(yosys_script(top, widelut=widelut) + also, wd)
 
 
 class SynthReport(dict):
@@ -123,8 +133,7 @@ def synthesise(verilog_text, top, *, widelut=False, workdir=None, keep=None):
     def run(wd):
         wd = Path(wd)
         wd.mkdir(parents=True, exist_ok=True)
-        (wd / "design.v").write_text(verilog_text)
-        run_yosys(yosys_script(top, widelut=widelut), wd)
+        synth_xc2v(verilog_text, top, wd, widelut=widelut)
         stat = json.loads((wd / "stat.json").read_text())
         netlist = json.loads((wd / "netlist.json").read_text())
         if keep is not None:

@@ -8,12 +8,85 @@ from amaranth.hdl._ast import AnySeq, Initial
 from amaranth.lib import wiring
 
 from ..contract.model import ArmDecoderModel, decode_cycles
-from ..contract.params import INDEX_NONE, NORM_CYCLES, SCAN_LATENCY, UPDATE_LATENCY
+from ..contract.params import (INDEX_NONE, NORM_CYCLES, REQUEST_CYCLES, SCAN_LATENCY,
+                               UPDATE_LATENCY)
 from ..contract.regmap import OFF_ACTIVE, register_map
+from ..rtl.control import Phase
 from ..rtl.decoder_state import DecoderState
 from .harness import ever, free_decoder, free_requester
 
-__all__ = ["DecoderProperties", "BusyWriteProperties", "ResetProperties"]
+__all__ = ["DecoderProperties", "BusyWriteProperties", "ResetProperties", "busy_bound"]
+
+
+def busy_bound(params):
+    """The most cycles STATUS.BUSY lasts: a decode that scans a full table and updates
+    all N neurons, with the request's cycles before the engine starts (a clear is
+    shorter)."""
+    return decode_cycles(params, params.neurons) + REQUEST_CYCLES
+
+
+def _busy_for(m, dut, params):
+    """The cycles BUSY has been high, up to the last cycle, asserted within
+    :func:`busy_bound`."""
+    busy_for = Signal(range(busy_bound(params) + 2))
+    m.d.sync += busy_for.eq(Mux(dut.busy, busy_for + 1, 0))
+    m.d.comb += Assert(busy_for <= busy_bound(params))
+    return busy_for
+
+
+def _refused_writes(m, dut, held):
+    """Assert: a write request that arrives while BUSY gets ``err``."""
+    bus = dut.bus
+    refused = Signal()
+    with m.If(bus.valid & ~held):
+        m.d.sync += refused.eq(bus.write & dut.busy)
+    with m.If(~ResetSignal() & bus.ack & refused):
+        m.d.comb += Assert(bus.err)
+
+
+def _busy_invariants(m, dut, params, busy_for):
+    """Assert what makes BUSY's bound inductive (``pdr`` proves the ``busy`` group with
+    them in a minute; without, it did not finish in 10): the control unit's phase is one
+    of the six and its counter within the phase's range; the request's ``serving`` is
+    the engine's busy, and a request waits only while the engine is idle; H (the
+    engine's ``rows``) is at most N/L; the control unit's count of the decode's cycles
+    follows its counter (NORM: k + 1, SCAN: NORM_CYCLES + k + 1, DECIDE: NORM_CYCLES + R
+    + SCAN_LATENCY + 1, UPDATE: one more a cycle), ``scan_end`` is SCAN's last cycle, a
+    decode updates at most N neurons (UPDATE's last k at most N + UPDATE_LATENCY - 2);
+    and the cycles BUSY has been high are at most the engine's (CLEAR's counter, the
+    decode's count) and the request's."""
+    p = params
+    ctl, req, rows = dut.engine.control, dut.state.request, dut.engine.port.rows
+    phase, k, cycles = ctl.phase, ctl.k, ctl.cycles
+    m.d.comb += [
+        Assert(phase <= Phase.UPDATE),
+        Assert(req.serving == ctl.busy),
+        Assert(~(req.req_start & req.req_clear)),
+        Assert(rows <= p.depth),
+    ]
+    with m.If(req.req_start | req.req_clear):
+        m.d.comb += Assert(phase == Phase.IDLE)
+    with m.If(phase >= Phase.NORM):
+        m.d.comb += Assert(busy_for < cycles + REQUEST_CYCLES)
+    scan_last = rows + SCAN_LATENCY - 1
+    with m.Switch(phase):
+        with m.Case(Phase.CLEAR):
+            m.d.comb += [Assert(k < p.depth), Assert(busy_for <= k + REQUEST_CYCLES)]
+        with m.Case(Phase.IDLE):
+            with m.If(dut.busy):
+                m.d.comb += Assert(busy_for < REQUEST_CYCLES)
+        with m.Case(Phase.NORM):
+            m.d.comb += [Assert(k < NORM_CYCLES), Assert(cycles == k + 1)]
+        with m.Case(Phase.SCAN):
+            m.d.comb += [Assert(k <= scan_last), Assert(ctl.scan_end == (k == scan_last)),
+                         Assert(cycles == NORM_CYCLES + 1 + k)]
+        with m.Case(Phase.DECIDE):
+            m.d.comb += [Assert(cycles == NORM_CYCLES + scan_last + 2),
+                         Assert(dut.engine.neuron_unit.updates <= p.neurons)]
+        with m.Case(Phase.UPDATE):
+            m.d.comb += [Assert(k <= ctl.last),
+                         Assert(ctl.last <= p.neurons + UPDATE_LATENCY - 2),
+                         Assert(cycles == NORM_CYCLES + scan_last + 3 + k)]
 
 
 class DecoderProperties(wiring.Component):
@@ -23,27 +96,32 @@ class DecoderProperties(wiring.Component):
     Assumed: reset in the first cycle; a requester that holds a request (address,
     direction, data, strobes) until ``ack``. ``start`` is free.
 
-    Asserted, on what the bus reads back:
+    Asserted, by group (``properties``, :attr:`PROPERTIES`; each group can be proven on
+    its own, which ABC's ``pdr`` does much faster than all at once):
 
-    - a decode or a clear ends: BUSY never lasts longer than a decode of a full table
-      that updates all N neurons (``decode_cycles(params, N)``: H, u <= N; CLEAR takes
-      N/L);
-    - a write request that arrives while BUSY gets ``err``;
-    - STATUS.USED <= N, RESULT.COUNT <= N, and every index that EVENTS and ACTIVE report
-      is below N or 0xFFFF (none);
-    - the exact cycle count (``docs/arm-decoder.md``, section 9): a decode that starts
-      with R = ceil(H/L) (the engine's ``rows``) and writes u neurons back in UPDATE ends
-      with CYCLES = NORM_CYCLES + R + SCAN_LATENCY + 1, + u + UPDATE_LATENCY - 1 when
-      u > 0 (:func:`~.contract.model.pipeline_cycles`);
-    - RESULT.COUNT read after that decode is u less the pruned neuron, or 1 when it
-      created one (u = 0);
-    - H bounds every valid word the engine writes: after a decode, each lies in a word
-      below the engine's ``rows``;
-    - the active list agrees with RESULT: each neuron the engine appends is below N and
-      appended once, COUNT of them in a decode; with ``active_list`` (the default),
-      also what ACTIVE reads after the decode while DONE: those neurons, in order, then
-      0xFFFF (reading the list back makes each step several times dearer for the
-      solver: ``tests/hdl/test_formal.py`` checks it to depth 36, the rest to 44).
+    - ``busy``: a decode or a clear ends: BUSY never lasts longer than
+      :func:`busy_bound` (a decode of a full table that updates all N neurons, and the
+      request's cycles; CLEAR takes N/L); a write request that arrives while BUSY gets
+      ``err``; with the invariants that make the bound inductive (the control unit's
+      phases, counter and cycle count, the request, H and u in range:
+      :func:`_busy_invariants`);
+    - ``cycles``: the exact cycle count (``docs/arm-decoder.md``, section 9): a decode
+      that starts with R = ceil(H/L) (the engine's ``rows``) and writes u neurons back
+      in UPDATE ends with CYCLES = NORM_CYCLES + R + SCAN_LATENCY + 1, + u +
+      UPDATE_LATENCY - 1 when u > 0 (:func:`~.contract.model.pipeline_cycles`), u <= N
+      (with ``busy``'s bound and invariants, which make pdr's proof several times
+      quicker);
+    - ``count``: RESULT.COUNT read after that decode is u less the pruned neuron, or 1
+      when it created one (u = 0), and the engine appends exactly that many neurons to
+      the active list in the decode;
+    - ``list``: each neuron the engine appends is below N and appended once;
+    - ``readback``: what ACTIVE reads after the decode while DONE: those neurons, in
+      order, then 0xFFFF (reading the list back makes each step of a bounded check
+      several times dearer for the solver);
+    - ``high``: H bounds every valid word the engine writes: after a decode, each lies
+      in a word below the engine's ``rows``;
+    - ``ranges``: STATUS.USED <= N, RESULT.COUNT <= N, and every index that EVENTS and
+      ACTIVE report is below N or 0xFFFF (none).
 
     Covered: a decode that creates a neuron and one that updates (DONE, nothing
     created); with ``deep_covers``, also one with two active neurons and a prune (a
@@ -51,11 +129,19 @@ class DecoderProperties(wiring.Component):
     a decode that finds the memory full (STATUS.FULL: N = 2, depth 40).
     """
 
-    def __init__(self, params, *, deep_covers=False, full_cover=False, active_list=True):
+    #: The groups of assertions, in the order above.
+    PROPERTIES = ("busy", "cycles", "count", "list", "readback", "high", "ranges")
+
+    def __init__(self, params, *, properties=PROPERTIES, deep_covers=False,
+                 full_cover=False):
+        unknown = set(properties) - set(self.PROPERTIES)
+        if unknown:
+            raise ValueError(f"properties: {', '.join(sorted(unknown))} unknown; the groups "
+                             f"are {', '.join(self.PROPERTIES)}")
         self.params = params
+        self.properties = frozenset(properties)
         self.deep_covers = deep_covers
         self.full_cover = full_cover
-        self.active_list = active_list
         super().__init__({})
 
     def elaborate(self, platform):
@@ -66,19 +152,17 @@ class DecoderProperties(wiring.Component):
         bus = dut.bus
         rst = ResetSignal()
         m.d.comb += Assume(rst == Initial())
-        # A decode or a clear ends.
-        bound = decode_cycles(p, p.neurons)
-        busy_for = Signal(range(bound + 2))
-        m.d.sync += busy_for.eq(Mux(dut.busy, busy_for + 1, 0))
-        m.d.comb += Assert(busy_for <= bound)
-        # A write that arrives while BUSY is refused.
-        refused = Signal()
+        on = self.properties.__contains__
+
+        def asserts(group, *checks):
+            """The ``checks`` if ``group`` is asserted (the shadow logic stays)."""
+            return [Assert(c) for c in checks] if on(group) else []
+
+        if on("busy") or on("cycles"):
+            _busy_invariants(m, dut, p, _busy_for(m, dut, p))
+        if on("busy"):
+            _refused_writes(m, dut, held)
         new = bus.valid & ~held
-        with m.If(new):
-            m.d.sync += refused.eq(bus.write & dut.busy)
-        with m.If(~rst & bus.ack & refused):
-            m.d.comb += Assert(bus.err)
-        # What the bus reads back is in range.
         read = bus.ack & ~bus.write & ~bus.err & ~rst
         addr = bus.addr
         status, result, events = rm["STATUS"], rm["RESULT"], rm["EVENTS"]
@@ -106,10 +190,8 @@ class DecoderProperties(wiring.Component):
             m.d.sync += pruned_here.eq(1)
         base = NORM_CYCLES + r0 + SCAN_LATENCY + 1
         with m.If(~rst & eng.finish):
-            m.d.comb += [
-                Assert(u_all <= p.neurons),
-                Assert(eng.cycles == Mux(u_all == 0, base, base + u_all + UPDATE_LATENCY - 1)),
-            ]
+            m.d.comb += asserts("cycles", u_all <= p.neurons, eng.cycles == Mux(
+                u_all == 0, base, base + u_all + UPDATE_LATENCY - 1))
         # RESULT.COUNT of the last decode (none since: a decode or a clear ends this).
         last = Signal()
         want = Signal(range(p.neurons + 1))
@@ -124,7 +206,7 @@ class DecoderProperties(wiring.Component):
         with m.If(new):
             m.d.sync += [asked_last.eq(last), asked_done.eq(last & ~dut.busy)]
         with m.If(read & asked_last & (addr == result.offset)):
-            m.d.comb += Assert(f(result, "COUNT") == want)
+            m.d.comb += asserts("count", f(result, "COUNT") == want)
         # The active list: the neurons the engine appends in a decode (each below N,
         # none twice, as many as RESULT.COUNT), read back from ACTIVE after it while
         # DONE (it is defined only then, docs/arm-decoder.md), in order, 0xFFFF past
@@ -135,13 +217,13 @@ class DecoderProperties(wiring.Component):
             m.d.sync += appended.eq(0)
         with m.Elif(eng.append):
             m.d.sync += [appended.eq(appended + 1), listed[appended].eq(eng.append_idx)]
-            m.d.comb += Assert((appended < p.neurons) & (eng.append_idx < p.neurons))
+            m.d.comb += asserts("list", (appended < p.neurons) & (eng.append_idx < p.neurons))
             for j in range(p.neurons):
                 with m.If(j < appended):
-                    m.d.comb += Assert(listed[j] != eng.append_idx)
+                    m.d.comb += asserts("list", listed[j] != eng.append_idx)
         with m.If(~rst & eng.finish):
-            m.d.comb += Assert(appended + eng.append == want_now)
-        for k in range(p.active_words if self.active_list else 0):
+            m.d.comb += asserts("count", appended + eng.append == want_now)
+        for k in range(p.active_words if on("readback") else 0):
             with m.If(read & asked_done & (addr == OFF_ACTIVE + 4 * k)):
                 for h, half in enumerate((bus.rdata[:16], bus.rdata[16:])):
                     j = 2 * k + h
@@ -154,16 +236,17 @@ class DecoderProperties(wiring.Component):
             with m.If(eng.wr_en[l] & eng.wr_data[l].valid & (eng.wr_addr[l] >= reach)):
                 m.d.sync += reach.eq(eng.wr_addr[l] + 1)
         with m.If(~rst & ~dut.busy):
-            m.d.comb += Assert(reach <= eng.rows)
+            m.d.comb += asserts("high", reach <= eng.rows)
 
         with m.If(read & (addr == status.offset)):
-            m.d.comb += Assert(f(status, "USED") <= p.neurons)
+            m.d.comb += asserts("ranges", f(status, "USED") <= p.neurons)
         with m.If(read & (addr == result.offset)):
-            m.d.comb += Assert(f(result, "COUNT") <= p.neurons)
+            m.d.comb += asserts("ranges", f(result, "COUNT") <= p.neurons)
         with m.If(read & (addr == events.offset)):
-            m.d.comb += Assert(index_ok(f(events, "CREATED")) & index_ok(f(events, "PRUNED")))
+            m.d.comb += asserts("ranges", index_ok(f(events, "CREATED"))
+                                & index_ok(f(events, "PRUNED")))
         with m.If(read & (addr >= OFF_ACTIVE)):
-            m.d.comb += Assert(index_ok(bus.rdata[:16]) & index_ok(bus.rdata[16:]))
+            m.d.comb += asserts("ranges", index_ok(bus.rdata[:16]) & index_ok(bus.rdata[16:]))
         # Not vacuous: the decodes that matter happen.
         m.d.comb += [
             Cover(read & (addr == events.offset) & (f(events, "CREATED") != INDEX_NONE)),

@@ -109,6 +109,9 @@ class ControlUnit(wiring.Component):
             "ends": Out(1),
             "cycles": Out(self.cycle_bits),
         })
+        #: UPDATE's last k, u + UPDATE_LATENCY - 2 (set in DECIDE; the formal
+        #: harnesses state its bound).
+        self.last = Signal(self.kw, name="last")
 
     def elaborate(self, platform):
         m = Module()
@@ -129,7 +132,7 @@ class ControlUnit(wiring.Component):
         # (k steps by one in SCAN, from 0; NORM's k is below SCAN_LATENCY - 2).
         m.d.sync += self.scan_end.eq(k == self.rows + (SCAN_LATENCY - 2))
         # UPDATE ends at k == u + UPDATE_LATENCY - 2 (set in DECIDE).
-        last = Signal.like(k)
+        last = self.last
 
         with m.Switch(phase):
             with m.Case(Phase.CLEAR):

@@ -76,12 +76,19 @@ class DecodeEngine(wiring.Component):
         Begin a decode or a clear of the decoder being served (sampled when not busy;
         CLEAR wins). The decoder's ``In`` values must be those of the served decoder
         from the cycle after ``start``.
+    control : ControlUnit
+    neuron_unit : NeuronUnit
+    normaliser : Normaliser
+        Its parts (the formal harnesses state invariants on the control unit's).
     """
 
     def __init__(self, params):
         if not isinstance(params, DecoderParams):
             raise TypeError(f"params must be a DecoderParams, not {params!r}")
         self.params = params
+        self.control = ControlUnit(depth=params.depth, index_bits=params.index_bits)
+        self.neuron_unit = NeuronUnit(params)
+        self.normaliser = Normaliser(dims=params.dims, width=params.width)
         super().__init__({
             "port": Out(EngineSignature(params)),
             "start": In(1),
@@ -94,9 +101,9 @@ class DecodeEngine(wiring.Component):
         n = p.dims
         port = self.port
 
-        m.submodules.control = ctl = ControlUnit(depth=p.depth, index_bits=p.index_bits)
-        m.submodules.neuron_unit = nu = NeuronUnit(p)
-        m.submodules.normaliser = norm = Normaliser(dims=n, width=p.width)
+        m.submodules.control = ctl = self.control
+        m.submodules.neuron_unit = nu = self.neuron_unit
+        m.submodules.normaliser = norm = self.normaliser
         assert len(ctl.cycles) == len(port.cycles)
 
         phase = ctl.phase

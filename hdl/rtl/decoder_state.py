@@ -100,6 +100,8 @@ class DecoderState(wiring.Component):
         self.shared = shared
         self.collision_probe = collision_probe
         self.regmap = register_map(self.params)
+        #: BUSY and the request for the engine (the formal harnesses watch its ports)
+        self.request = EngineRequest(shared=shared)
         super().__init__({
             **core_members(),
             "engine": In(EngineSignature(self.params)),
@@ -119,7 +121,7 @@ class DecoderState(wiring.Component):
         m.submodules.pruning = pruning = Pruning(reset=lfsr_seed(reset["LFSR"]))
         m.submodules.registers = regs = RegisterFile(self.regmap, init=_reset_words(
             self.regmap, reset))
-        m.submodules.request = req = EngineRequest(shared=self.shared)
+        m.submodules.request = req = self.request
         m.submodules.table = table = TablePort(p)
         m.submodules.active = active = ActiveList(p)
         wiring.connect(m, wiring.flipped(self.bus), regs.bus)

@@ -34,6 +34,13 @@ class AmaranthBus:
         Simulate this component instead of an ``ArmDecoder(params)``: anything with an
         AXI4-Lite ``s_axil`` port and a ``busy`` output (a
         :class:`~.coprocessor.Coprocessor`, say); ``params`` is then only recorded.
+
+    Attributes
+    ----------
+    cycles : int
+        Clock cycles the bus's transactions and waits have taken so far.
+    last_busy : int
+        Cycles of the last stretch of ``busy`` that has ended (every cycle counts).
     """
 
     def __init__(self, params=None, *, learning=None, vcd=None, dut=None):
@@ -55,6 +62,8 @@ class AmaranthBus:
             self._vcd = self.sim.write_vcd(vcd)
             self._vcd.__enter__()
         self.cycles = 0          # clock cycles simulated so far
+        self.last_busy = 0       # cycles of the last BUSY stretch that has ended
+        self._busy_now = 0
         self.wait_idle()         # the clear that follows reset
 
     def close(self):
@@ -81,14 +90,23 @@ class AmaranthBus:
         while True:
             job = self._job
             if job is None:
-                await ctx.tick()
+                self._count_busy(*(await ctx.tick().sample(self.dut.busy))[2:])
                 continue
             self._result = await job(ctx)
             self._job = None
 
     async def _tick(self, ctx, *sample):
         self.cycles += 1
-        return (await ctx.tick().sample(*sample))[2:]
+        busy, *values = (await ctx.tick().sample(self.dut.busy, *sample))[2:]
+        self._count_busy(busy)
+        return values
+
+    def _count_busy(self, busy):
+        """Count the cycles of BUSY stretches (``last_busy``: the last that ended)."""
+        if busy:
+            self._busy_now += 1
+        elif self._busy_now:
+            self.last_busy, self._busy_now = self._busy_now, 0
 
     def write(self, addr, data, strb=0xF):
         """One AXI4-Lite write; returns BRESP (0 OKAY, 2 SLVERR)."""
@@ -145,6 +163,7 @@ class AmaranthBus:
         async def tb(ctx):
             for _ in range(bound):
                 if not ctx.get(dut.busy):
+                    self._count_busy(0)     # the stretch has ended: seen now
                     return
                 await self._tick(ctx)
             raise MbaError(f"the simulated design stayed busy for more than {bound} cycles")

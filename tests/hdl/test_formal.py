@@ -2,8 +2,10 @@
 (boolector for the decoder, collision and serial-link harnesses, where z3 takes
 minutes). The AXI4-Lite slave's, the UART's transmitter and glitch, the bridge's, the
 board reset's and the neuron table's collision properties are proven (k-induction,
-unbounded); the decoder's, the busy write's, the reset's and the UART loopback's are
-checked to the depth each test names (bounded model checks, which say nothing past that depth).
+unbounded); the decoder's, the busy write's and the reset's are proven by ABC's pdr on
+the N 2 table in ``tests/hdl/test_proofs.py`` and checked here on the N 4 shape to the
+depth each test names, as is the UART loopback (bounded model checks, which say
+nothing past that depth).
 Every cover is reached, so that no assertion holds vacuously. The deep decoder checks
 and covers (minutes each) are marked ``slow``: ``pytest -m slow tests/hdl/test_formal.py``
 runs them; ``make test`` checks the decoder to depth 24."""
@@ -30,7 +32,7 @@ def test_axi_lite_slave(mode, tmp_path):
 
 
 #: A decoder small enough for the solver: a decode takes at most
-#: decode_cycles(SMALL, 4) = 2 + 4 + 5 + 1 + 4 + 7 = 23 cycles.
+#: decode_cycles(SMALL, 4) = 2 + 4 + 5 + 1 + 4 + 7 = 23 cycles, BUSY 2 more (busy_bound).
 SMALL = DecoderParams(neurons=4, dims=1, width=4, lanes=1, centre_frac=0)
 #: The smallest table (N = 2): the collision harness, and the cover of a full memory.
 TINY = DecoderParams(neurons=2, dims=1, width=4, lanes=1, centre_frac=0)
@@ -42,8 +44,9 @@ def test_decoder_bounded(depth, tmp_path):
     clear after reset, a decode that creates and one that updates, the third decode's
     prune (the covers below); the ACTIVE read-back is the next test. ``make test``
     checks to depth 24: the clear after reset and the first decode, a create."""
-    summary = check(DecoderProperties(SMALL, active_list=False), "bmc", depth=depth,
-                    workdir=tmp_path, solver="boolector")
+    everything_but_readback = set(DecoderProperties.PROPERTIES) - {"readback"}
+    summary = check(DecoderProperties(SMALL, properties=everything_but_readback), "bmc",
+                    depth=depth, workdir=tmp_path, solver="boolector")
     print(summary)
     assert "DONE (PASS" in summary
 

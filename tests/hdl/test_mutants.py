@@ -22,6 +22,10 @@ applied while the design is elaborated. Killers:
 ``collision-formal``  the neuron table's collision properties (``CollisionProperties``
             on a decoder and a two-decoder coprocessor), bounded from reset so that a
             kill is a reachable collision
+``busy-proof``, ``count-proof``, ``reset-proof``  the decoder's proofs by ABC's pdr
+            on the smallest table (``tests/hdl/test_proofs.py``): DecoderProperties'
+            ``busy`` group and BusyWriteProperties; its ``count`` group;
+            ResetProperties
 ``block``   the block tests of the mutant's module (``tests/hdl/test_blocks.py``): the
             block alone against the golden model's function for it
 
@@ -47,7 +51,8 @@ from hdl.contract.model import ArmDecoderModel, SLVERR
 from hdl.contract.params import DecoderParams, LearningParams
 from hdl.contract.regmap import register_map
 from hdl.formal import (AxiLiteSlaveProperties, BridgeProperties, DecoderProperties,
-                        BoardResetProperties, CollisionProperties,
+                        BoardResetProperties, BusyWriteProperties, CollisionProperties,
+                        ResetProperties,
                         CoprocessorCollisionProperties, UartLoopbackProperties,
                         UartRxGlitchProperties, UartTxProperties, check)
 from sim.cosim.amaranth_backend import AmaranthBus
@@ -132,7 +137,7 @@ MUTANTS = {
         "m.d.sync += [phase.eq(Phase.NORM), k.eq(0), count.eq(0)]", ("rtl", "block")),
     "writes_while_busy_accepted": ("register file (bus response)", registers,
         "may_write.eq(bus.write & ~self.busy & (bus.wstrb == 0b1111))",
-        "may_write.eq(bus.write & (bus.wstrb == 0b1111))", "busy"),
+        "may_write.eq(bus.write & (bus.wstrb == 0b1111))", ("busy", "busy-proof")),
     "partial_strobe_write_carried_out": ("register file (write enable)", registers,
         "may_write.eq(bus.write & ~self.busy & (bus.wstrb == 0b1111))",
         "may_write.eq(bus.write & ~self.busy)", "rtl"),
@@ -146,11 +151,13 @@ MUTANTS = {
         "wr_err.eq(~(wr_ok & may_write) | refused.any())",
         "wr_err.eq(~(wr_ok & may_write))",
         "rtl"),
+    "decodes_survive_a_reset": ("register file (DECODES)", decoder_state,
+        "decodes = Signal(32)", "decodes = Signal(32, reset_less=True)", "reset-proof"),
     "count_misses_the_last_cycle": ("register file (RESULT)", decoder_state,
         "with m.If(mine & ~eng.clearing):\n            m.d.sync += count.eq(eng.count_next)",
         "with m.If(mine & ~eng.clearing & ~eng.finish):\n"
         "            m.d.sync += count.eq(eng.count_next)",
-        "decoder-formal"),
+        ("decoder-formal", "count-proof")),
     "created_row_not_counted": ("high-water mark", table_port,
         "m.d.sync += rows.eq(self.rows_new)", "m.d.sync += rows.eq(self.rows_new - 1)",
         "decoder-formal"),
@@ -360,6 +367,36 @@ def kill_uart_formal(monkeypatch, module, old, new, tmp_path):
             ("loopback properties", UartLoopbackProperties(divisor=4), "bmc", 44)], tmp_path)
 
 
+#: The decoder's proofs (tests/hdl/test_proofs.py) that kill a mutant, by killer.
+DECODER_PROOFS = {
+    "busy-proof": lambda p: [("busy properties", DecoderProperties(p, properties={"busy"})),
+                             ("busy write properties", BusyWriteProperties(p))],
+    "count-proof": lambda p: [("count properties", DecoderProperties(p, properties={"count"}))],
+    "reset-proof": lambda p: [("reset properties", ResetProperties(p))],
+}
+
+
+def kill_decoder_proof(killer):
+    """A killer that runs the decoder proofs of ``killer`` with ABC's pdr on the smallest
+    table: the first that fails (pdr's counterexample), or None."""
+    def kill(monkeypatch, module, old, new, tmp_path):
+        tiny = DecoderParams(neurons=2, dims=1, width=4, lanes=1, centre_frac=0)
+        with mutated(monkeypatch, module, old, new):
+            for k, (name, harness) in enumerate(DECODER_PROOFS[killer](tiny)):
+                try:
+                    check(harness, "prove", depth=1, workdir=tmp_path / str(k), solver="pdr")
+                except MbaError as exc:
+                    if "(abc pdr) returned FAIL" not in str(exc):
+                        raise                    # no counterexample: not a kill
+                    # ABC's verdict (SymbiYosys's replay of it into a trace fails on
+                    # this version: a witness signal mismatch)
+                    frame = [line.split("engine_0:")[-1].strip() for line in
+                             str(exc).splitlines() if "asserted in frame" in line]
+                    return f"{name} (pdr): {frame[0] if frame else 'a counterexample'}"
+        return None
+    return kill
+
+
 def kill_reset_formal(monkeypatch, module, old, new, tmp_path):
     with mutated(monkeypatch, module, old, new):
         return _first_failed([("reset properties", BoardResetProperties(
@@ -418,6 +455,7 @@ KILLERS = {
     "uart": lambda mp, mod, old, new, tmp: kill_uart(mp, mod, old, new),
     "bridge-formal": kill_bridge_formal, "uart-formal": kill_uart_formal,
     "reset-formal": kill_reset_formal, "collision-formal": kill_collision_formal,
+    **{name: kill_decoder_proof(name) for name in DECODER_PROOFS},
 }
 
 

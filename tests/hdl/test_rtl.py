@@ -6,10 +6,11 @@ import random
 
 import pytest
 
-from hdl.contract.model import ArmDecoderModel, OKAY, SLVERR
-from hdl.contract.params import DecoderParams, LearningParams
+from hdl.contract.model import ArmDecoderModel, OKAY, SLVERR, clear_cycles, decode_cycles
+from hdl.contract.params import PR_ONE, REQUEST_CYCLES, DecoderParams, LearningParams
 from hdl.contract.regmap import register_map
-from firmware.driver import ArmDecoderDriver
+from firmware.driver import ArmDecoderDriver, Neuron
+from hdl.formal.decoder import busy_bound
 from sim.cosim.amaranth_backend import AmaranthBus
 from tests.support.decoder_cases import DIRECTED, cluster_stream, random_stream
 from tests.support.lockstep import Lockstep
@@ -157,6 +158,24 @@ def test_bus_transaction_cycles():
         before = rtl.cycles
         op()
         assert rtl.cycles - before == cycles
+
+
+def test_busy_lasts_the_engine_cycles_and_the_request():
+    """BUSY's bound (``busy_bound``, proven by ``DecoderProperties``): a decode that scans
+    a full table and updates every neuron keeps BUSY high for CYCLES =
+    decode_cycles(p, N) and the request's REQUEST_CYCLES before the engine starts; a
+    clear for N/L and the same two."""
+    p = DecoderParams(neurons=2, dims=1, width=4, lanes=1, centre_frac=0)
+    rtl = AmaranthBus(p)
+    d = ArmDecoderDriver(rtl, p)
+    d.configure(LearningParams(), autostart=False)
+    t_max = (1 << p.tw) - 1                     # every neuron covers every S
+    d.write_table([Neuron(1, t_max, PR_ONE, (3,)), Neuron(1, t_max, PR_ONE, (9,))])
+    assert d.decode([0]).active == (0, 1)
+    assert d.read("CYCLES") == decode_cycles(p, p.neurons)
+    assert rtl.last_busy == busy_bound(p) == decode_cycles(p, p.neurons) + REQUEST_CYCLES
+    d.clear()
+    assert rtl.last_busy == clear_cycles(p) + REQUEST_CYCLES
 
 
 def test_a_design_that_never_becomes_idle_is_an_error_not_a_hang():
