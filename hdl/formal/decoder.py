@@ -109,8 +109,7 @@ class DecoderProperties(wiring.Component):
       that starts with R = ceil(H/L) (the engine's ``rows``) and writes u neurons back
       in UPDATE ends with CYCLES = NORM_CYCLES + R + SCAN_LATENCY + 1, + u +
       UPDATE_LATENCY - 1 when u > 0 (:func:`~.contract.model.pipeline_cycles`), u <= N
-      (with ``busy``'s bound and invariants, which make pdr's proof several times
-      quicker);
+      (with ``busy``'s bound and invariants as well, which pdr may use);
     - ``count``: RESULT.COUNT read after that decode is u less the pruned neuron, or 1
       when it created one (u = 0), and the engine appends exactly that many neurons to
       the active list in the decode;
