@@ -46,6 +46,20 @@ def test_a_write_refused_while_busy_changes_nothing_proven(tmp_path):
     assert _proven(BusyWriteProperties(TINY), tmp_path)
 
 
+#: The formal harnesses' N 4 shape (``tests/hdl/test_formal.py``'s SMALL).
+SMALL = DecoderParams(neurons=4, dims=1, width=4, lanes=1, centre_frac=0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("harness", [
+    lambda: DecoderProperties(SMALL, properties={"busy"}), lambda: ResetProperties(SMALL),
+    lambda: BusyWriteProperties(SMALL)], ids=["busy", "reset", "busy_write"])
+def test_the_main_properties_are_proven_on_n4_too(harness, tmp_path):
+    """BUSY's bound, the reset values and the refused write on the N 4 shape as well
+    (22 s, 37-47 s, 256 s)."""
+    assert _proven(harness(), tmp_path)
+
+
 def test_pdr_is_for_proofs_only():
     with pytest.raises(ValueError, match="pdr proves only"):
         check(ResetProperties(TINY), "bmc", depth=4, workdir=".", solver="pdr")
