@@ -52,11 +52,12 @@ SMALL = DecoderParams(neurons=4, dims=1, width=4, lanes=1, centre_frac=0)
 
 @pytest.mark.slow
 @pytest.mark.parametrize("harness", [
-    lambda: DecoderProperties(SMALL, properties={"busy"}), lambda: ResetProperties(SMALL),
-    lambda: BusyWriteProperties(SMALL)], ids=["busy", "reset", "busy_write"])
+    lambda: DecoderProperties(SMALL, properties={"busy"}),
+    lambda: DecoderProperties(SMALL, properties={"count"}), lambda: ResetProperties(SMALL),
+    lambda: BusyWriteProperties(SMALL)], ids=["busy", "count", "reset", "busy_write"])
 def test_the_main_properties_are_proven_on_n4_too(harness, tmp_path):
-    """BUSY's bound, the reset values and the refused write on the N 4 shape as well
-    (22 s, 37-47 s, 256 s)."""
+    """BUSY's bound, RESULT.COUNT and the active list's count, the reset values and the
+    refused write on the N 4 shape as well (22 s, 363 s, 37-47 s, 256 s)."""
     assert _proven(harness(), tmp_path)
 
 
