@@ -13,7 +13,8 @@ pass, on a script file, in the same WebAssembly process. This module is that com
 - ABC's log does not reach yosys's output in the WebAssembly build (measured), so the
   verdict comes from the status file, and is printed in the words SymbiYosys reads:
   ``Property proved.``, or ``Output 0 of miter "pdr" was asserted in frame F.``
-  (with the counterexample that ``write_cex`` left, which SymbiYosys replays).
+  (with the counterexample that ``write_cex`` left, which SymbiYosys tries to replay
+  into a trace: on this version that fails, a witness signal mismatch).
 
 Anything else (no status written: ABC did not finish) is an error, exit status 1.
 """

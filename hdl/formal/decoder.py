@@ -46,10 +46,10 @@ def _refused_writes(m, dut, held):
 
 def _busy_invariants(m, dut, params, busy_for):
     """Assert what makes BUSY's bound inductive (``pdr`` proves the ``busy`` group with
-    them in a minute; without, it did not finish in 10): the control unit's phase is one
-    of the six and its counter within the phase's range; the request's ``serving`` is
-    the engine's busy, and a request waits only while the engine is idle; H (the
-    engine's ``rows``) is at most N/L; the control unit's count of the decode's cycles
+    them in about 20 s; it was not run to an end without them): the control unit's
+    phase is one of the six and its counter within the phase's range; the request's
+    ``serving`` is the engine's busy, and a request waits only while the engine is
+    idle; H (the engine's ``rows``) is at most N/L; the control unit's count of the decode's cycles
     follows its counter (NORM: k + 1, SCAN: NORM_CYCLES + k + 1, DECIDE: NORM_CYCLES + R
     + SCAN_LATENCY + 1, UPDATE: one more a cycle), ``scan_end`` is SCAN's last cycle, a
     decode updates at most N neurons (UPDATE's last k at most N + UPDATE_LATENCY - 2);

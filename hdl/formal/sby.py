@@ -53,8 +53,9 @@ def check(harness, mode, *, depth, workdir, name="props", solver="z3"):
     solver : {"z3", "boolector", "pdr"}
         The SMT solver of smtbmc (boolector is much faster on the two-decoder
         harnesses), or ``pdr``: ABC's property-directed reachability (``prove`` only;
-        it finds the inductive invariant itself, ``depth`` is unused; a counterexample
-        is replayed with z3).
+        it finds the inductive invariant itself, ``depth`` is unused; SymbiYosys tries
+        to replay a counterexample with z3, which fails on this version, so the summary
+        gives ABC's frame).
 
     Returns
     -------

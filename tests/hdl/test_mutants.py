@@ -66,6 +66,8 @@ import test_blocks as blocks
 PARAMS = DecoderParams(neurons=16, dims=2, lanes=2)
 #: The formal harnesses' small decoder (``tests/hdl/test_formal.py``).
 FORMAL_PARAMS = DecoderParams(neurons=4, dims=1, width=4, lanes=1, centre_frac=0)
+#: The smallest table: the decoder's proofs and the collision checks.
+FORMAL_TINY = DecoderParams(neurons=2, dims=1, width=4, lanes=1, centre_frac=0)
 COCOTB = Path(__file__).resolve().parents[2] / "cocotb_tests"
 
 #: name -> (block, module, old text, new text, killer or killers)
@@ -340,14 +342,23 @@ def kill_uart(monkeypatch, module, old, new):
     return None if failed is None else f"UART case {failed[0]}: {failed[1]}"
 
 
-def _first_failed(harnesses, tmp_path):
+def _first_failed(harnesses, tmp_path, solver="boolector"):
     """The first of ``harnesses`` (name, harness, mode, depth) whose check fails, with
-    its failed assertion's place; None if all pass."""
+    its failed assertion's place (with ``solver="pdr"``, ABC's counterexample frame:
+    SymbiYosys's replay of it into a trace fails on this version, a witness signal
+    mismatch); None if all pass. A pdr run that ends without a counterexample raises."""
     for k, (name, harness, mode, depth) in enumerate(harnesses):
         try:
-            check(harness, mode, depth=depth, workdir=tmp_path / str(k), solver="boolector")
+            check(harness, mode, depth=depth, workdir=tmp_path / str(k), solver=solver)
         except MbaError as exc:
-            failed = [line for line in str(exc).splitlines() if "failed assertion" in line]
+            lines = str(exc).splitlines()
+            if solver == "pdr":
+                if "(abc pdr) returned FAIL" not in str(exc):
+                    raise                    # no counterexample: not a kill
+                frame = [line.split("engine_0:")[-1].strip() for line in lines
+                         if "asserted in frame" in line]
+                return f"{name} (pdr): {frame[0] if frame else 'a counterexample'}"
+            failed = [line for line in lines if "failed assertion" in line]
             where = failed[0].split("summary:")[-1].strip() if failed else "no proof"
             return f"{name} ({mode}, depth {depth}): {where}"
     return None
@@ -380,20 +391,10 @@ def kill_decoder_proof(killer):
     """A killer that runs the decoder proofs of ``killer`` with ABC's pdr on the smallest
     table: the first that fails (pdr's counterexample), or None."""
     def kill(monkeypatch, module, old, new, tmp_path):
-        tiny = DecoderParams(neurons=2, dims=1, width=4, lanes=1, centre_frac=0)
         with mutated(monkeypatch, module, old, new):
-            for k, (name, harness) in enumerate(DECODER_PROOFS[killer](tiny)):
-                try:
-                    check(harness, "prove", depth=1, workdir=tmp_path / str(k), solver="pdr")
-                except MbaError as exc:
-                    if "(abc pdr) returned FAIL" not in str(exc):
-                        raise                    # no counterexample: not a kill
-                    # ABC's verdict (SymbiYosys's replay of it into a trace fails on
-                    # this version: a witness signal mismatch)
-                    frame = [line.split("engine_0:")[-1].strip() for line in
-                             str(exc).splitlines() if "asserted in frame" in line]
-                    return f"{name} (pdr): {frame[0] if frame else 'a counterexample'}"
-        return None
+            return _first_failed([(name, harness, "prove", 1) for name, harness
+                                  in DECODER_PROOFS[killer](FORMAL_TINY)], tmp_path,
+                                 solver="pdr")
     return kill
 
 
@@ -428,12 +429,11 @@ BLOCK_TESTS = {
 def kill_collision_formal(monkeypatch, module, old, new, tmp_path):
     """Bounded checks from reset, so that a kill is a reachable collision (a trace),
     not a failed induction step."""
-    tiny = DecoderParams(neurons=2, dims=1, width=4, lanes=1, centre_frac=0)
     with mutated(monkeypatch, module, old, new):
         return _first_failed([
-            ("collision properties", CollisionProperties(tiny), "bmc", 16),
+            ("collision properties", CollisionProperties(FORMAL_TINY), "bmc", 16),
             ("coprocessor collision properties",
-             CoprocessorCollisionProperties([tiny, tiny]), "bmc", 12)], tmp_path)
+             CoprocessorCollisionProperties([FORMAL_TINY, FORMAL_TINY]), "bmc", 12)], tmp_path)
 
 
 def kill_block(monkeypatch, module, old, new):
