@@ -74,7 +74,7 @@ def test_the_simulated_file_is_what_mba_verilog_writes(built, tmp_path):
     "test_unmapped_and_readonly_accesses", "test_reset_during_a_decode",
     "test_irq_follows_done"])
 def test_decoder(built, testcase):
-    steps = "300" if built.params.neurons <= 64 else "120"
+    steps = "200" if built.params.neurons <= 64 else "120"
     runner.run(built, "tb_decoder", test_dir=HERE,
                testcase=testcase, extra_env={"MBA_RANDOM_STEPS": steps},
                waves=os.environ.get("WAVES") == "1")

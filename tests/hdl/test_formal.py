@@ -93,14 +93,15 @@ def test_a_write_refused_while_busy_changes_nothing(mode, depth, tmp_path):
     assert "DONE (PASS" in summary
 
 
-@pytest.mark.parametrize("mode,depth", [("bmc", 24),
-                                        pytest.param("cover", 18, marks=pytest.mark.slow)])
+@pytest.mark.slow
+@pytest.mark.parametrize("mode,depth", [("bmc", 24), ("cover", 18)])
 def test_a_reset_from_any_state_leaves_the_reset_values(mode, depth, tmp_path):
     """Reset free (the first cycle, then at will): after it, until the first write or
-    start, every register reads the golden model's reset value. Depth 24 (~12 s with
+    start, every register reads the golden model's reset value. Depth 24 (12-55 s with
     boolector; z3 took ~25 s for 14): resets during the clear after reset and in the
     middle of a decode, then reads; the covers show a reset while a decode ran (step 9)
-    and after one had ended (step 14)."""
+    and after one had ended (step 14). ``make test`` proves it on this shape instead
+    (``test_proofs.py``)."""
     summary = check(ResetProperties(SMALL), mode, depth=depth, workdir=tmp_path,
                     solver="boolector")
     print(summary)

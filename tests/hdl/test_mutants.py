@@ -496,13 +496,19 @@ def test_the_unmutated_rtl_passes_the_killers(monkeypatch, tmp_path):
     assert kill_bridge_formal(monkeypatch, bridge, same, same, tmp_path / "bridge") is None
     same = "m.d.comb += self.rst.eq(count < self.cycles)"
     assert kill_reset_formal(monkeypatch, board, same, same, tmp_path / "reset") is None
-    same = "b_load.eq(b_free)]"
-    assert kill_collision_formal(monkeypatch, memory, same, same, tmp_path / "coll") is None
     same = "m.d.comb += [self.valid.eq(line), self.data.eq(shift)]"
     assert kill_uart(monkeypatch, uart, same, same) is None
     assert kill_uart_formal(monkeypatch, uart, same, same, tmp_path / "uart") is None
     for module in BLOCK_TESTS:
         assert kill_block(monkeypatch, module, "__all__ = [", "__all__ = [") is None
+
+
+@pytest.mark.slow
+def test_the_unmutated_rtl_passes_the_collision_killer(monkeypatch, tmp_path):
+    """Its bounded checks (~25 s) hold on the unmutated RTL: implied in ``make test`` by the
+    k-induction proofs of the same harnesses on the same shapes (``test_formal.py``)."""
+    same = "b_load.eq(b_free)]"
+    assert kill_collision_formal(monkeypatch, memory, same, same, tmp_path) is None
 
 
 def test_catalogue_covers_every_block():

@@ -9,7 +9,7 @@ reachable state, after any number of cycles, not only to a depth.
 Each group is its own proof: all at once, pdr did not finish in 30 minutes; one at a
 time each takes 15 s to 11 minutes (pdr's time varies from run to run: the figures in
 ``docs/verification.md``). ``make test`` proves the ``busy`` group and the reset
-values; ``-m slow`` the rest."""
+values (on N 4); ``-m slow`` the rest."""
 
 import pytest
 
@@ -37,8 +37,16 @@ def test_the_decoder_properties_are_proven(group, tmp_path):
     assert _proven(DecoderProperties(TINY, properties={group}), tmp_path)
 
 
-def test_a_reset_from_any_state_leaves_the_reset_values_proven(tmp_path):
-    assert _proven(ResetProperties(TINY), tmp_path)
+#: The formal harnesses' N 4 shape (``tests/hdl/test_formal.py``'s SMALL).
+SMALL = DecoderParams(neurons=4, dims=1, width=4, lanes=1, centre_frac=0)
+
+
+@pytest.mark.parametrize("params", [pytest.param(TINY, marks=pytest.mark.slow), SMALL],
+                         ids=["n2", "n4"])
+def test_a_reset_from_any_state_leaves_the_reset_values_proven(params, tmp_path):
+    """On N 4 in ``make test`` (37-47 s; it holds what the depth-24 check of
+    ``test_formal.py`` asks, at every depth)."""
+    assert _proven(ResetProperties(params), tmp_path)
 
 
 @pytest.mark.slow
@@ -46,18 +54,14 @@ def test_a_write_refused_while_busy_changes_nothing_proven(tmp_path):
     assert _proven(BusyWriteProperties(TINY), tmp_path)
 
 
-#: The formal harnesses' N 4 shape (``tests/hdl/test_formal.py``'s SMALL).
-SMALL = DecoderParams(neurons=4, dims=1, width=4, lanes=1, centre_frac=0)
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("harness", [
     lambda: DecoderProperties(SMALL, properties={"busy"}),
-    lambda: DecoderProperties(SMALL, properties={"count"}), lambda: ResetProperties(SMALL),
-    lambda: BusyWriteProperties(SMALL)], ids=["busy", "count", "reset", "busy_write"])
+    lambda: DecoderProperties(SMALL, properties={"count"}),
+    lambda: BusyWriteProperties(SMALL)], ids=["busy", "count", "busy_write"])
 def test_the_main_properties_are_proven_on_n4_too(harness, tmp_path):
-    """BUSY's bound, RESULT.COUNT and the active list's count, the reset values and the
-    refused write on the N 4 shape as well (22 s, 363 s, 37-47 s, 256 s)."""
+    """BUSY's bound, RESULT.COUNT and the active list's count and the refused write on
+    the N 4 shape as well (22 s, 363 s, 256 s; the reset values: above)."""
     assert _proven(harness(), tmp_path)
 
 

@@ -98,7 +98,8 @@ def test_parameter_edges(reg, value):
     ls.table()
 
 
-BUSY_PARAMS = DecoderParams(neurons=128, dims=2, lanes=1)
+#: N 64: a decode long enough for any refused write, and half the table reads of N 128.
+BUSY_PARAMS = DecoderParams(neurons=64, dims=2, lanes=1)
 
 
 def _state(bus, params):
