@@ -69,6 +69,15 @@ def test_the_simulated_file_is_what_mba_verilog_writes(built, tmp_path):
     assert built.simulated_sha256 == built.generated_sha256 == written
 
 
+#: The bus's own cases (the AXI handshakes, unmapped and read-only addresses, irq): the
+#: same logic at every N, so the default shape (N 128, the slowest to simulate) runs
+#: them with ``-m slow`` only (``conftest.py`` marks them); ``make test`` runs them on
+#: the three other shapes.
+BUS_CASES = ("test_idle_and_backpressure", "test_unmapped_and_readonly_accesses",
+             "test_irq_follows_done")
+SLOW_BUS_SHAPE = "N128-n2-W8-L1"
+
+
 @pytest.mark.parametrize("testcase", [
     "test_directed_cases", "test_random_streams", "test_idle_and_backpressure",
     "test_unmapped_and_readonly_accesses", "test_reset_during_a_decode",

@@ -41,8 +41,10 @@ def netlists(tmp_path_factory):
     return get
 
 
-@pytest.mark.parametrize("family", sorted(CELLS))
+@pytest.mark.parametrize("family", ["ecp5", pytest.param("xc2v", marks=pytest.mark.slow)])
 def test_the_netlist_is_mapped_onto_the_familys_cells(netlists, family):
+    """Virtex-II with ``-m slow`` (~36 s of synthesis): ``make test`` checks its table's
+    RAMB16 mapping in ``tests/hdl/test_verilog.py``."""
     built, path = netlists(family)
     text = path.read_text()
     ram, ports, others = CELLS[family]
@@ -57,13 +59,14 @@ SLOW = pytest.mark.slow
 
 @pytest.mark.parametrize("family,testcase", [
     pytest.param("ecp5", "test_directed_cases", marks=SLOW),      # ~7 minutes
-    ("ecp5", "test_random_streams"), ("ecp5", "test_reset_during_a_decode"),
+    ("ecp5", "test_random_streams"),
+    pytest.param("ecp5", "test_reset_during_a_decode", marks=SLOW),  # ~80 s
     pytest.param("xc2v", "test_directed_cases", marks=SLOW),
     pytest.param("xc2v", "test_random_streams", marks=SLOW),      # ~2 minutes
     pytest.param("xc2v", "test_reset_during_a_decode", marks=SLOW)])
 def test_the_netlist_matches_the_golden_model(netlists, family, testcase):
-    """ECP5: a random stream of 60 steps (~90 s) and resets during a decode (~70 s) in
-    ``make test``, the directed cases with ``-m slow``. Virtex-II: all three with
+    """ECP5: random streams of 60 steps (~90 s) in ``make test``; resets during a
+    decode (~80 s) and the directed cases with ``-m slow``. Virtex-II: all three with
     ``-m slow`` (``make test`` keeps to its time; it maps the netlist)."""
     built, _ = netlists(family)
     runner.run(built, "tb_decoder", test_dir=HERE, testcase=testcase,

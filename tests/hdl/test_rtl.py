@@ -3,6 +3,7 @@ simulator: directed cases, parameter edges and seeded random streams, for severa
 decoder shapes (L = 1 and L > 1)."""
 
 import random
+import zlib
 
 import pytest
 
@@ -90,7 +91,7 @@ def test_parameter_edges(reg, value):
     params = SHAPES["N16-n2-W8-L1"]
     ls = make(params, LearningParams(t_ini=0.5, t_min=0.2, pr_min=0.99))
     assert ls.write(reg, value & 0xFFFFFFFF) == OKAY
-    rng = random.Random(hash((reg, value)) & 0xFFFF)
+    rng = random.Random(zlib.crc32(f"{reg}={value}".encode()))   # the same in every process
     raws = [[-32768, 32767], [32767, -32768], [0, 0], [255, 255]]
     stream = raws + list(cluster_stream(params, rng, 40))
     for x in stream:

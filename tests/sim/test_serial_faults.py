@@ -6,7 +6,9 @@ pseudo-terminal. Each run
 recovers with the golden model's decoder digest, or stops with one error line; after
 each, every register and table word of the board equals the golden models' that had
 the accesses the host believes done (wrong writes: 0). ``make test`` runs one scenario
-of each ending; ``-m slow`` runs them all (``docs/serial.md``, the fault table)."""
+of each ending (the cut line on the simulated board, which stops, and mixed byte faults
+through the socket, which recover); ``-m slow`` runs them all (``docs/serial.md``, the
+fault table)."""
 
 import json
 
@@ -34,9 +36,9 @@ SCENARIOS = {
 }
 
 
-#: Scenarios run with ``-m slow`` only (``make test`` runs a byte fault, which recovers,
-#: and the cut, which stops).
-SLOW_SCENARIOS = {"drop", "dup", "insert", "delay", "baud_2.5%", "baud_25%"}
+#: Scenarios run with ``-m slow`` only (``make test`` runs the cut, which stops; the byte
+#: faults that recover run through the socket below).
+SLOW_SCENARIOS = {"drop", "flip", "dup", "insert", "delay", "baud_2.5%", "baud_25%"}
 
 
 def _records(tmp_path_factory, names):
