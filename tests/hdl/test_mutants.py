@@ -62,12 +62,11 @@ from tests.support.bridge_bench import UART_CASES, run_cases
 from tests.support.lockstep import Lockstep
 
 import test_blocks as blocks
+# The formal harnesses' shapes: N 4 (the bounded checks) and N 2 (the decoder's proofs
+# and the collision checks).
+from test_formal import SMALL as FORMAL_PARAMS, TINY as FORMAL_TINY
 
 PARAMS = DecoderParams(neurons=16, dims=2, lanes=2)
-#: The formal harnesses' small decoder (``tests/hdl/test_formal.py``).
-FORMAL_PARAMS = DecoderParams(neurons=4, dims=1, width=4, lanes=1, centre_frac=0)
-#: The smallest table: the decoder's proofs and the collision checks.
-FORMAL_TINY = DecoderParams(neurons=2, dims=1, width=4, lanes=1, centre_frac=0)
 COCOTB = Path(__file__).resolve().parents[2] / "cocotb_tests"
 
 #: name -> (block, module, old text, new text, killer or killers)

@@ -13,14 +13,14 @@ values (on N 4); ``-m slow`` the rest."""
 
 import pytest
 
-from hdl.contract.params import DecoderParams
 from hdl.formal import BusyWriteProperties, DecoderProperties, ResetProperties, check
 
-#: The smallest table, the shape of every proof here.
-TINY = DecoderParams(neurons=2, dims=1, width=4, lanes=1, centre_frac=0)
+# The formal harnesses' shapes: the smallest table (N 2), the shape of every proof here,
+# and N 4, the bounded checks' (the reset values, and the slow proofs on N 4).
+from test_formal import SMALL, TINY
 
 #: DecoderProperties' groups proven outside ``make test`` (``-m slow``): 1-11 minutes
-#: each (``busy``: 20 s).
+#: each (``busy``: 17-46 s).
 SLOW_GROUPS = {"cycles", "count", "list", "readback", "high", "ranges"}
 
 
@@ -37,14 +37,10 @@ def test_the_decoder_properties_are_proven(group, tmp_path):
     assert _proven(DecoderProperties(TINY, properties={group}), tmp_path)
 
 
-#: The formal harnesses' N 4 shape (``tests/hdl/test_formal.py``'s SMALL).
-SMALL = DecoderParams(neurons=4, dims=1, width=4, lanes=1, centre_frac=0)
-
-
 @pytest.mark.parametrize("params", [pytest.param(TINY, marks=pytest.mark.slow), SMALL],
                          ids=["n2", "n4"])
 def test_a_reset_from_any_state_leaves_the_reset_values_proven(params, tmp_path):
-    """On N 4 in ``make test`` (37-47 s; it holds what the depth-24 check of
+    """On N 4 in ``make test`` (37-52 s; it holds what the depth-24 check of
     ``test_formal.py`` asks, at every depth)."""
     assert _proven(ResetProperties(params), tmp_path)
 
